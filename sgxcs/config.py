@@ -1,0 +1,171 @@
+"""XCS parameters in one validated object.
+
+Defaults are Butz & Wilson's recommended values ("An algorithmic description of XCS", 2001);
+``XCSConfig.preset("najar2015")`` gives Table 1 of Najar et al. (2015). Choices where
+implementations differ are options here, each documented on its field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+SELECTIONS = ("roulette", "tournament")
+CROSSOVERS = ("uniform", "one_point", "two_point")
+ERROR_UPDATES = ("new_prediction", "old_prediction")
+CONFIDENT_BY = ("fitness", "micro_fitness")
+
+
+@dataclass(frozen=True)
+class XCSConfig:
+    """Every XCS parameter, with Butz & Wilson's names in the comments."""
+
+    N: int = 400  # population size, in micro-classifiers
+    beta: float = 0.2  # β, learning rate of prediction, error, fitness, action-set size
+    alpha: float = 0.1  # α, accuracy fall-off
+    epsilon0: float = 10.0  # ε0, accuracy criterion (1% of the reward range 1000)
+    nu: float = 5.0  # ν, accuracy exponent
+    gamma: float = 0.71  # γ, discount of the multi-step target
+    theta_ga: float = 25.0  # θGA, GA threshold on the mean time since the last GA in [A]
+    chi: float = 0.8  # χ, crossover probability
+    mu: float = 0.04  # μ, mutation probability per allele
+    theta_del: int = 20  # θdel, experience before fitness counts in the deletion vote
+    delta: float = 0.1  # δ, fraction of mean fitness under which the deletion vote grows
+    theta_sub: int = 20  # θsub, experience before a classifier may subsume
+    p_hash: float = 0.33  # P#, probability of '#' at an allele when covering
+    p_init: float = 0.0  # p_I, initial prediction
+    epsilon_init: float = 0.0  # ε_I, initial prediction error
+    f_init: float = 0.01  # F_I, initial fitness
+    theta_mna: int | None = None  # θmna, minimum actions in [M]; None = all actions
+    do_ga_subsumption: bool = True
+    do_action_set_subsumption: bool = True
+    #: "roulette" (Butz & Wilson) or "tournament" (Butz, Sastry & Goldberg 2003).
+    selection: str = "roulette"
+    #: τ, fraction of the action set's micro-classifiers drawn into a tournament.
+    tournament_size: float = 0.4
+    #: "uniform", "one_point" or "two_point" crossover of the two children's conditions.
+    crossover: str = "two_point"
+    #: Action mutation (a mutated action becomes a uniformly chosen other action).
+    mutate_action: bool = True
+    #: "new_prediction": ε updated with the already-updated p (Butz & Wilson 2001);
+    #: "old_prediction": ε updated before p (Wilson 1995, XCSJava).
+    error_update: str = "new_prediction"
+    #: Moyenne adaptative modifiée: 1/exp steps until exp >= 1/β (Butz & Wilson 2001).
+    mam: bool = True
+    #: Which classifier is "fittest" for the paper's max-fitness prediction: the one of highest
+    #: macro fitness F (the paper's words) or of highest micro fitness F / num.
+    confident_by: str = "fitness"
+    #: Extra information used by tooling; never read by the algorithm.
+    name: str = field(default="butz_wilson", compare=False)
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+    # -- construction --------------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any], base: XCSConfig | None = None) -> XCSConfig:
+        """A config from ``values`` over ``base`` (defaults); unknown keys are refused by name."""
+        base = base if base is not None else cls()
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(
+                f"unknown XCS parameter(s) {unknown}; expected some of {sorted(known)}"
+            )
+        return dataclasses.replace(base, **dict(values))
+
+    @classmethod
+    def preset(cls, name: str) -> XCSConfig:
+        """A named parameter set: ``butz_wilson`` (the defaults) or ``najar2015`` (Table 1)."""
+        if name not in PRESETS:
+            raise ValueError(f"unknown XCS preset {name!r}; expected one of {sorted(PRESETS)}")
+        return cls.from_dict(PRESETS[name])
+
+    def replace(self, **changes: Any) -> XCSConfig:
+        return self.from_dict(changes, base=self)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def mna(self, n_actions: int) -> int:
+        """θmna for an environment with ``n_actions`` actions."""
+        return n_actions if self.theta_mna is None else self.theta_mna
+
+
+#: Named parameter sets. Table 1 of Najar et al. leaves δ and action-set subsumption unstated:
+#: δ keeps Butz & Wilson's 0.1, and only GA subsumption (the one threshold Table 1 lists) is on.
+PRESETS: dict[str, dict[str, Any]] = {
+    "butz_wilson": {"name": "butz_wilson"},
+    "najar2015": {
+        "name": "najar2015",
+        "N": 2000,
+        "beta": 0.2,
+        "gamma": 0.7,
+        "theta_ga": 25.0,
+        "chi": 0.8,
+        "mu": 0.04,
+        "epsilon0": 1.0,
+        "alpha": 0.1,
+        "nu": 5.0,
+        "p_init": 10.0,
+        "epsilon_init": 0.0,
+        "f_init": 0.01,
+        "theta_del": 20,
+        "theta_sub": 20,
+        "p_hash": 0.3,
+        "do_ga_subsumption": True,
+        "do_action_set_subsumption": False,
+    },
+}
+
+_PROBABILITIES = ("beta", "alpha", "chi", "mu", "delta", "p_hash", "gamma", "f_init")
+_NONNEGATIVE = ("epsilon0", "theta_ga", "theta_del", "theta_sub", "epsilon_init", "nu")
+
+
+def _validate(c: XCSConfig) -> None:
+    def bad(key: str, value: Any, expected: str) -> ValueError:
+        return ValueError(f"XCS parameter {key}={value!r} is invalid: expected {expected}")
+
+    for key in _PROBABILITIES + _NONNEGATIVE + ("p_init", "tournament_size"):
+        v = getattr(c, key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise bad(key, v, "a finite number")
+    for key in _PROBABILITIES:
+        v = getattr(c, key)
+        if not 0.0 <= v <= 1.0:
+            raise bad(key, v, "a probability in [0, 1]")
+    if c.beta == 0.0:
+        raise bad("beta", c.beta, "a learning rate in (0, 1]")
+    if c.f_init == 0.0:
+        raise bad("f_init", c.f_init, "an initial fitness in (0, 1]")
+    if c.epsilon0 == 0.0:
+        raise bad("epsilon0", c.epsilon0, "a positive accuracy criterion")
+    for key in _NONNEGATIVE:
+        if getattr(c, key) < 0:
+            raise bad(key, getattr(c, key), "a number >= 0")
+    if isinstance(c.N, bool) or not isinstance(c.N, int) or c.N < 1:
+        raise bad("N", c.N, "a positive integer")
+    for key in ("theta_del", "theta_sub"):
+        v = getattr(c, key)
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise bad(key, v, "an integer >= 0")
+    if c.theta_mna is not None and (
+        isinstance(c.theta_mna, bool) or not isinstance(c.theta_mna, int) or c.theta_mna < 1
+    ):
+        raise bad("theta_mna", c.theta_mna, "None or a positive integer")
+    if not 0.0 < c.tournament_size <= 1.0:
+        raise bad("tournament_size", c.tournament_size, "a fraction in (0, 1]")
+    for key in ("do_ga_subsumption", "do_action_set_subsumption", "mutate_action", "mam"):
+        if not isinstance(getattr(c, key), bool):
+            raise bad(key, getattr(c, key), "true or false")
+    for key, allowed in (
+        ("selection", SELECTIONS),
+        ("crossover", CROSSOVERS),
+        ("error_update", ERROR_UPDATES),
+        ("confident_by", CONFIDENT_BY),
+    ):
+        if getattr(c, key) not in allowed:
+            raise bad(key, getattr(c, key), f"one of {list(allowed)}")

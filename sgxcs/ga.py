@@ -1,0 +1,328 @@
+"""The genetic algorithm of XCS: selection, crossover, mutation, subsumption and deletion.
+
+Each routine follows the procedure of the same name in Butz & Wilson's algorithmic description
+(2001). All randomness comes from the generator state (``sgxcs.random``) of the XCS that calls them.
+Parameters travel as one float array indexed by the ``G_*`` constants (see ``ga_params``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .config import XCSConfig
+from .population import DONT_CARE, META_MACRO, META_MICRO, insert_in_population, remove
+from .random import below, uniform
+
+# indices into the GA parameter array
+G_THETA_GA, G_CHI, G_MU, G_THETA_SUB, G_EPS0, G_N, G_THETA_DEL, G_DELTA = 0, 1, 2, 3, 4, 5, 6, 7
+G_SELECTION, G_TAU, G_CROSSOVER, G_MUTATE_ACTION, G_DO_GA_SUB, G_N_ACTIONS = 8, 9, 10, 11, 12, 13
+N_GA_PARAMS = 14
+
+SEL_ROULETTE, SEL_TOURNAMENT = 0, 1
+X_UNIFORM, X_ONE_POINT, X_TWO_POINT = 0, 1, 2
+
+
+def ga_params(c: XCSConfig, n_actions: int) -> np.ndarray:
+    """The GA parameter array for config ``c``."""
+    g = np.zeros(N_GA_PARAMS, dtype=np.float64)
+    g[G_THETA_GA] = c.theta_ga
+    g[G_CHI] = c.chi
+    g[G_MU] = c.mu
+    g[G_THETA_SUB] = c.theta_sub
+    g[G_EPS0] = c.epsilon0
+    g[G_N] = c.N
+    g[G_THETA_DEL] = c.theta_del
+    g[G_DELTA] = c.delta
+    g[G_SELECTION] = ("roulette", "tournament").index(c.selection)
+    g[G_TAU] = c.tournament_size
+    g[G_CROSSOVER] = ("uniform", "one_point", "two_point").index(c.crossover)
+    g[G_MUTATE_ACTION] = float(c.mutate_action)
+    g[G_DO_GA_SUB] = float(c.do_ga_subsumption)
+    g[G_N_ACTIONS] = n_actions
+    return g
+
+
+# -- deletion ---------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def deletion_vote(P, i: int, mean_fitness: float, theta_del: float, delta: float) -> float:
+    """DELETION VOTE: as * num, raised by mean_fitness / micro-fitness for an experienced
+    classifier whose micro-fitness is below delta times the population's mean."""
+    fit, aset, exp, num = P[4], P[5], P[6], P[8]
+    vote = aset[i] * num[i]
+    micro_fitness = fit[i] / num[i]
+    if exp[i] > theta_del and micro_fitness < delta * mean_fitness:
+        vote = vote * mean_fitness / micro_fitness
+    return vote
+
+
+@njit(cache=True)
+def delete_from_population(P, g: np.ndarray, rng, rows: np.ndarray) -> int:
+    """DELETE FROM POPULATION: while Σnum > N, remove one micro-classifier chosen by roulette
+    on the deletion vote. Row numbers held in ``rows`` are kept valid (-1 once removed).
+    Returns the number of micro-classifiers removed."""
+    fit, num, meta = P[4], P[8], P[9]
+    removed = 0
+    while meta[META_MICRO] > g[G_N]:
+        n = meta[META_MACRO]
+        mean_fitness = 0.0
+        for i in range(n):
+            mean_fitness += fit[i]
+        mean_fitness /= meta[META_MICRO]
+        votes = np.empty(n)
+        total = 0.0
+        for i in range(n):
+            votes[i] = deletion_vote(P, i, mean_fitness, g[G_THETA_DEL], g[G_DELTA])
+            total += votes[i]
+        choice = uniform(rng) * total
+        acc = 0.0
+        victim = n - 1
+        for i in range(n):
+            acc += votes[i]
+            if acc > choice:
+                victim = i
+                break
+        if num[victim] > 1:
+            num[victim] -= 1
+            meta[META_MICRO] -= 1
+        else:
+            moved = remove(P, victim)
+            for r in range(rows.shape[0]):
+                if rows[r] == victim:
+                    rows[r] = -1
+                elif rows[r] == moved:
+                    rows[r] = victim
+        removed += 1
+    return removed
+
+
+# -- subsumption -----------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def could_subsume(P, i: int, theta_sub: float, eps0: float) -> bool:
+    """COULD SUBSUME: experienced (exp > θsub) and accurate (ε < ε0)."""
+    return P[6][i] > theta_sub and P[3][i] < eps0
+
+
+@njit(cache=True)
+def generality(cond: np.ndarray, i: int) -> int:
+    """Number of '#' in the condition of row i."""
+    k = 0
+    for j in range(cond.shape[1]):
+        if cond[i, j] == DONT_CARE:
+            k += 1
+    return k
+
+
+@njit(cache=True)
+def is_more_general_row(cond: np.ndarray, gen: int, spec_row: np.ndarray) -> bool:
+    """IS MORE GENERAL: row ``gen`` has more '#' than ``spec_row`` and agrees with it wherever
+    it is specific (so it matches every input ``spec_row`` matches, and more)."""
+    n_gen = 0
+    n_spec = 0
+    for j in range(spec_row.shape[0]):
+        c = cond[gen, j]
+        if c == DONT_CARE:
+            n_gen += 1
+        elif c != spec_row[j]:
+            return False
+        if spec_row[j] == DONT_CARE:
+            n_spec += 1
+    return n_gen > n_spec
+
+
+@njit(cache=True)
+def does_subsume(P, gen: int, spec_row, spec_action, theta_sub, eps0) -> bool:
+    """DOES SUBSUME: same action, ``gen`` could subsume and is more general."""
+    return (
+        P[1][gen] == spec_action
+        and could_subsume(P, gen, theta_sub, eps0)
+        and is_more_general_row(P[0], gen, spec_row)
+    )
+
+
+@njit(cache=True)
+def do_action_set_subsumption(P, aset_idx: np.ndarray, theta_sub, eps0, rng) -> int:
+    """DO ACTION SET SUBSUMPTION: the most general classifier of [A] that could subsume absorbs
+    every classifier of [A] it is more general than. Returns the number of rows removed."""
+    cond, num = P[0], P[8]
+    best = -1
+    best_gen = -1
+    for i in aset_idx:
+        if could_subsume(P, i, theta_sub, eps0):
+            gi = generality(cond, i)
+            if best < 0 or gi > best_gen or (gi == best_gen and uniform(rng) < 0.5):
+                best = i
+                best_gen = gi
+    if best < 0:
+        return 0
+    victims = np.empty(aset_idx.shape[0], dtype=np.int64)
+    k = 0
+    for i in aset_idx:
+        if i != best and is_more_general_row(cond, best, cond[i]):
+            victims[k] = i
+            k += 1
+    victims = np.sort(victims[:k])[::-1]  # descending, so moved rows are never victims
+    for i in victims:
+        num[best] += num[i]
+        P[9][META_MICRO] += num[i]
+        moved = remove(P, i)
+        if moved == best:
+            best = i
+    return k
+
+
+# -- selection, crossover, mutation ---------------------------------------------------------
+
+
+@njit(cache=True)
+def select_roulette(P, aset_idx: np.ndarray, rng) -> int:
+    """SELECT OFFSPRING: roulette wheel on fitness over [A]."""
+    fit = P[4]
+    total = 0.0
+    for i in aset_idx:
+        total += fit[i]
+    choice = uniform(rng) * total
+    acc = 0.0
+    for i in aset_idx:
+        acc += fit[i]
+        if acc > choice:
+            return i
+    return aset_idx[aset_idx.shape[0] - 1]
+
+
+@njit(cache=True)
+def select_tournament(P, aset_idx: np.ndarray, tau: float, rng) -> int:
+    """Tournament selection (Butz, Sastry & Goldberg 2003): each micro-classifier of [A] enters
+    with probability τ; the entrant of highest micro-fitness F / num wins (the first on ties)."""
+    fit, num = P[4], P[8]
+    while True:
+        best = -1
+        best_f = -1.0
+        for i in aset_idx:
+            entered = False
+            for _ in range(num[i]):
+                if uniform(rng) < tau:
+                    entered = True
+            if entered and fit[i] / num[i] > best_f:
+                best = i
+                best_f = fit[i] / num[i]
+        if best >= 0:
+            return best
+
+
+@njit(cache=True)
+def crossover(a: np.ndarray, b: np.ndarray, kind: int, rng) -> None:
+    """APPLY CROSSOVER to two condition rows in place: uniform, one-point or two-point."""
+    L = a.shape[0]
+    if kind == X_UNIFORM:
+        for j in range(L):
+            if uniform(rng) < 0.5:
+                t = a[j]
+                a[j] = b[j]
+                b[j] = t
+        return
+    if kind == X_ONE_POINT:
+        x = 1 + below(rng, L - 1) if L > 1 else 0
+        y = L
+    else:
+        x = below(rng, L + 1)
+        y = below(rng, L + 1)
+        if x > y:
+            x, y = y, x
+    for j in range(x, y):
+        t = a[j]
+        a[j] = b[j]
+        b[j] = t
+
+
+@njit(cache=True)
+def mutate(cond_row: np.ndarray, action: int, x: np.ndarray, g: np.ndarray, rng) -> int:
+    """APPLY MUTATION, niche mutation: a mutated allele flips between '#' and the input's bit,
+    so the child still matches x. Action mutation (if on) picks another action uniformly.
+    Returns the (possibly new) action."""
+    mu = g[G_MU]
+    for j in range(cond_row.shape[0]):
+        if uniform(rng) < mu:
+            if cond_row[j] == DONT_CARE:
+                cond_row[j] = x[j]
+            else:
+                cond_row[j] = DONT_CARE
+    n_actions = int(g[G_N_ACTIONS])
+    if g[G_MUTATE_ACTION] > 0.0 and n_actions > 1 and uniform(rng) < mu:
+        other = below(rng, n_actions - 1)
+        if other >= action:
+            other += 1
+        action = other
+    return action
+
+
+# -- the GA -----------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def ga_due(P, aset_idx: np.ndarray, t: int, theta_ga: float) -> bool:
+    """The GA trigger: t minus the numerosity-weighted mean time stamp of [A] exceeds θGA."""
+    ts, num = P[7], P[8]
+    s = 0.0
+    n = 0
+    for i in aset_idx:
+        s += ts[i] * num[i]
+        n += num[i]
+    return n > 0 and t - s / n > theta_ga
+
+
+@njit(cache=True)
+def run_ga(P, aset_idx: np.ndarray, x: np.ndarray, t: int, g: np.ndarray, rng) -> bool:
+    """RUN GA in [A] (situation x, time t) when due; returns True when it ran."""
+    if aset_idx.shape[0] == 0 or not ga_due(P, aset_idx, t, g[G_THETA_GA]):
+        return False
+    cond, act, pred, err, fit, aset, exp, ts, num, meta = P
+    for i in aset_idx:
+        ts[i] = t
+    if g[G_SELECTION] == SEL_TOURNAMENT:
+        p1 = select_tournament(P, aset_idx, g[G_TAU], rng)
+        p2 = select_tournament(P, aset_idx, g[G_TAU], rng)
+    else:
+        p1 = select_roulette(P, aset_idx, rng)
+        p2 = select_roulette(P, aset_idx, rng)
+    L = cond.shape[1]
+    children = np.empty((2, L), dtype=np.int8)
+    children[0, :] = cond[p1, :]
+    children[1, :] = cond[p2, :]
+    c_act = np.array([act[p1], act[p2]])
+    c_pred = np.array([pred[p1], pred[p2]])
+    c_err = np.array([err[p1], err[p2]])
+    c_fit = np.array([fit[p1] / num[p1], fit[p2] / num[p2]])
+    c_as = np.array([aset[p1], aset[p2]])
+    if uniform(rng) < g[G_CHI]:
+        crossover(children[0], children[1], int(g[G_CROSSOVER]), rng)
+        c_pred[:] = (pred[p1] + pred[p2]) / 2.0
+        c_err[:] = (err[p1] + err[p2]) / 2.0
+        c_fit[:] = (c_fit[0] + c_fit[1]) / 2.0
+    c_fit *= 0.1
+    parents = np.array([p1, p2])
+    for k in range(2):
+        c_act[k] = mutate(children[k], c_act[k], x, g, rng)
+    for k in range(2):
+        subsumer = -1
+        if g[G_DO_GA_SUB] > 0.0:
+            for q in range(2):
+                pq = parents[q]
+                if pq >= 0 and does_subsume(
+                    P, pq, children[k], c_act[k], g[G_THETA_SUB], g[G_EPS0]
+                ):
+                    subsumer = pq
+                    break
+        if subsumer >= 0:
+            num[subsumer] += 1
+            meta[META_MICRO] += 1
+        else:
+            insert_in_population(
+                P, children[k], c_act[k], c_pred[k], c_err[k], c_fit[k], c_as[k], t
+            )
+        delete_from_population(P, g, rng, parents)
+    return True

@@ -1,0 +1,96 @@
+"""The protocols every model of the SGXCS loop implements, and the Prediction record they share.
+
+Algorithm 1 of Najar et al. (2015) needs, per state, the system prediction of each action, the
+*confident* prediction (XCS: the prediction of the fittest classifier of the action's set) and a way
+to move one (state, action) estimate toward a given target (the social bootstrap, lines 7-11).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """Per-action predictions of a model for one state.
+
+    system:     the model's value estimate per action (XCS: fitness-weighted mean prediction).
+    confident:  the estimate to trust for bootstrapping (XCS: prediction of the fittest classifier
+                of that action in the match set, the paper's ``max_fit_prediction``).
+    support:    True where the model has any knowledge of the action (XCS: a matching classifier).
+    """
+
+    system: np.ndarray
+    confident: np.ndarray
+    support: np.ndarray
+
+    @property
+    def n_actions(self) -> int:
+        return int(self.system.shape[0])
+
+    def best_action(self) -> int:
+        """The supported action of highest system prediction (the first on ties)."""
+        values = np.where(self.support, self.system, -np.inf)
+        return int(np.argmax(values))
+
+    def max_value(self) -> float:
+        """Highest system prediction over supported actions (0.0 when nothing is supported)."""
+        if not self.support.any():
+            return 0.0
+        return float(np.max(self.system[self.support]))
+
+
+@runtime_checkable
+class Model(Protocol):
+    """Anything the SGXCS loop can drive as a Task Model or a Social Model (XCS, DQN, MLP, ...)."""
+
+    n_actions: int
+
+    def predict(self, state: np.ndarray) -> Prediction:
+        """Predictions for every action in ``state`` (may create knowledge, e.g. XCS covering)."""
+        ...
+
+    def act(self, state: np.ndarray, explore: bool) -> int:
+        """Choose an action: at random among supported ones when exploring, greedily otherwise."""
+        ...
+
+    def learn(
+        self,
+        state: np.ndarray,
+        action: int,
+        reward: float,
+        next_state: np.ndarray | None,
+        done: bool,
+    ) -> None:
+        """Learn from one environment transition (TD target ``reward + gamma * max Q(next)``)."""
+        ...
+
+    def learn_target(self, state: np.ndarray, action: int, target: float) -> None:
+        """Move the estimate of (state, action) toward ``target`` (Algorithm 1, line 11)."""
+        ...
+
+    def size(self) -> int:
+        """Size of the model (XCS: number of macro-classifiers; networks: parameters)."""
+        ...
+
+    def save(self, path: str | Path) -> None: ...
+
+    def load(self, path: str | Path) -> None: ...
+
+
+@runtime_checkable
+class Contingency(Protocol):
+    """P(signal | task state): remembers which teaching signal goes with which task state."""
+
+    def observe(self, task_state: np.ndarray, signal: Hashable) -> None:
+        """Record that ``signal`` was given in ``task_state`` (Algorithm 1, line 4)."""
+        ...
+
+    def social_state(self, task_state: np.ndarray) -> Any | None:
+        """The most likely signal for ``task_state``, or None when nothing is known (line 5)."""
+        ...
