@@ -1,0 +1,168 @@
+"""The button-pressing task of Najar, Sigaud & Chetouani (GECCO 2015), section 3."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from envs._checks import check_int, check_render_mode
+
+PRESS = 0
+REWARD_RIGHT_PRESS = 1000.0
+REWARD_WRONG_PRESS = -1000.0
+REWARD_GAZE = 0.0
+
+
+class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
+    """A robot must press the button whose colour and shape a screen shows.
+
+    ## Description
+    ``n_buttons`` buttons lie on a table. Button ``i`` has colour ``colours[i]`` and shape
+    ``shapes[i]``: two permutations of ``range(n_buttons)``, so each colour and each shape
+    names exactly one button. Each problem draws a target button and an initial gaze, both
+    uniform over the buttons (the gaze may start on the target). The robot can gaze at any
+    button, or press the one it gazes at.
+
+    The permutations are drawn from ``self.np_random`` by every ``reset`` that is given a
+    ``seed`` (and by the first ``reset`` if none was given), and are then kept for every later
+    ``reset()`` without a seed: the buttons stay put for the life of the env, and only a reset
+    with a seed lays them out again (identically, for the same seed).
+
+    ## Action Space
+    ``Discrete(n_buttons + 1)``: 0 = press the gazed button; ``i`` in ``1..n_buttons`` = gaze
+    at button ``i - 1`` (0-based). This is the numbering of the paper's Table 2 (action ``i`` =
+    gaze at the ``i``-th button, action 0 = press).
+
+    ## Observation Space
+    ``MultiDiscrete([n_buttons] * 3)`` (int64): (colour of the target, shape of the target,
+    index of the gazed button), the paper's task state (C, S, G), 0-based.
+
+    ## Rewards
+    +1000 for pressing the target, -1000 for pressing another button, 0 for gazing.
+
+    ## Starting State
+    Target and gaze uniform over the buttons. ``reset`` info is ``{"optimal_steps": 1 if gaze
+    == target else 2, "target": t, "gaze": g}``.
+
+    ## Episode End
+    Any press terminates the problem. ``step`` info is ``{"success": pressed the target,
+    "target": t, "gaze": g}``. The paper's limit of 10 steps comes from ``gymnasium.make``
+    (``max_episode_steps=10`` for ``sgxcs/ButtonPress-v0``).
+
+    ## Arguments
+    - ``n_buttons``: number of buttons (default 5, the paper's; at least 2).
+    - ``render_mode``: None or ``"ansi"`` (one line per button).
+    """
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+
+    def __init__(self, n_buttons: int = 5, render_mode: str | None = None) -> None:
+        self.n_buttons = check_int("n_buttons", n_buttons, 2)
+        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
+        self.observation_space = spaces.MultiDiscrete([self.n_buttons] * 3)
+        self.action_space = spaces.Discrete(self.n_buttons + 1)
+        self._colours: np.ndarray | None = None
+        self._shapes: np.ndarray | None = None
+        self._target: int | None = None
+        self._gaze: int | None = None
+
+    # -- state ------------------------------------------------------------------------------
+
+    @property
+    def colours(self) -> np.ndarray:
+        """``colours[i]`` is the colour of button ``i`` (a permutation of ``range(N)``)."""
+        return self._layout()[0].copy()
+
+    @property
+    def shapes(self) -> np.ndarray:
+        """``shapes[i]`` is the shape of button ``i`` (a permutation of ``range(N)``)."""
+        return self._layout()[1].copy()
+
+    @property
+    def target(self) -> int:
+        """The button to press in the current problem."""
+        if self._target is None:
+            raise RuntimeError("call reset() before reading the target")
+        return self._target
+
+    @property
+    def gaze(self) -> int:
+        """The button the robot is looking at."""
+        if self._gaze is None:
+            raise RuntimeError("call reset() before reading the gaze")
+        return self._gaze
+
+    def button_of(self, colour: int, shape: int) -> int:
+        """The button with this colour and this shape; ValueError if no button has both."""
+        colours, shapes = self._layout()
+        hits = np.flatnonzero((colours == colour) & (shapes == shape))
+        if hits.size == 0:
+            raise ValueError(
+                f"no button has colour={colour!r} and shape={shape!r}; expected a pair from "
+                f"{list(zip(colours.tolist(), shapes.tolist(), strict=True))}"
+            )
+        return int(hits[0])
+
+    # -- the Gymnasium API ------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if seed is not None or self._colours is None:
+            self._colours = self.np_random.permutation(self.n_buttons)
+            self._shapes = self.np_random.permutation(self.n_buttons)
+        self._target = int(self.np_random.integers(self.n_buttons))
+        self._gaze = int(self.np_random.integers(self.n_buttons))
+        info = {
+            "optimal_steps": 1 if self._gaze == self._target else 2,
+            "target": self._target,
+            "gaze": self._gaze,
+        }
+        return self._observation(), info
+
+    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._target is None or self._gaze is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(
+                f"action={action!r} is not in the action space 0..{self.n_buttons} "
+                "(0 = press, i = gaze at button i-1)"
+            )
+        action = int(action)
+        if action == PRESS:
+            success = self._gaze == self._target
+            reward = REWARD_RIGHT_PRESS if success else REWARD_WRONG_PRESS
+            terminated = True
+        else:
+            self._gaze = action - 1
+            success, reward, terminated = False, REWARD_GAZE, False
+        info = {"success": success, "target": self._target, "gaze": self._gaze}
+        return self._observation(), reward, terminated, False, info
+
+    def render(self) -> str | None:
+        if self.render_mode != "ansi":
+            return None
+        if self._colours is None or self._shapes is None:
+            return "(not reset)"
+        lines = []
+        for i in range(self.n_buttons):
+            marks = [("<- gaze", i == self._gaze), ("[target]", i == self._target)]
+            line = f"button {i}: colour {self._colours[i]} shape {self._shapes[i]}"
+            lines.append(" ".join([line] + [m for m, on in marks if on]))
+        return "\n".join(lines)
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _layout(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._colours is None or self._shapes is None:
+            raise RuntimeError("call reset() before reading the buttons' colours and shapes")
+        return self._colours, self._shapes
+
+    def _observation(self) -> np.ndarray:
+        colours, shapes = self._layout()
+        t = self.target
+        return np.array([colours[t], shapes[t], self.gaze], dtype=np.int64)

@@ -1,0 +1,132 @@
+"""Encoders from button-task observations and teaching signals to int8 bit vectors.
+
+Bit layouts (``N`` buttons):
+
+- task state (colour, shape, gaze): ``3N`` bits, one-hot colour, one-hot shape, one-hot gaze;
+- signal (head, pointing): ``2 + N`` bits, head movement first (nod ``10``, shake ``01``),
+  then one-hot pointing. This is the layout of the paper's Table 2, where a condition
+  ``1#.....`` with action 0 (press) predicts +1000 and ``0#.....`` predicts -1000.
+
+:class:`TaskStateEncoder`, :class:`SignalEncoder` and :class:`BinaryEncoder` share a tiny
+interface: ``n_bits`` and ``__call__(x) -> np.ndarray``, so callers can treat them uniformly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from envs._checks import check_int
+from envs.signals import NOD, SHAKE, Signal
+
+HEAD_BITS: dict[str, tuple[int, int]] = {NOD: (1, 0), SHAKE: (0, 1)}
+
+
+def _check_n_buttons(n_buttons: int) -> int:
+    return check_int("n_buttons", n_buttons, 1)
+
+
+def _bit_vector(bits: Sequence[int] | np.ndarray, length: int, what: str) -> np.ndarray:
+    arr = np.asarray(bits)
+    if arr.shape != (length,):
+        raise ValueError(f"{what} bits={bits!r} have shape {arr.shape}; expected ({length},)")
+    if not np.isin(arr, (0, 1)).all():
+        raise ValueError(f"{what} bits={bits!r} are not all 0 or 1; expected a bit vector")
+    return arr.astype(np.int8)
+
+
+def _one_hot_index(part: np.ndarray, what: str) -> int:
+    hits = np.flatnonzero(part)
+    if hits.size != 1:
+        raise ValueError(f"{what} bits {part.tolist()} are not one-hot; expected exactly one 1")
+    return int(hits[0])
+
+
+def one_hot_task_state(obs: Sequence[int] | np.ndarray, n_buttons: int) -> np.ndarray:
+    """``(colour, shape, gaze)`` -> ``3N`` bits: one-hot colour, one-hot shape, one-hot gaze."""
+    n = _check_n_buttons(n_buttons)
+    arr = np.asarray(obs)
+    if arr.shape != (3,):
+        raise ValueError(f"obs={obs!r} has shape {arr.shape}; expected (3,): (colour, shape, gaze)")
+    if not np.issubdtype(arr.dtype, np.integer) or ((arr < 0) | (arr >= n)).any():
+        raise ValueError(f"obs={obs!r} is out of range; expected 3 integers in 0..{n - 1}")
+    bits = np.zeros(3 * n, dtype=np.int8)
+    bits[np.arange(3) * n + arr] = 1
+    return bits
+
+
+def decode_task_state(bits: Sequence[int] | np.ndarray, n_buttons: int) -> tuple[int, int, int]:
+    """Inverse of :func:`one_hot_task_state`."""
+    n = _check_n_buttons(n_buttons)
+    arr = _bit_vector(bits, 3 * n, "task-state")
+    names = ("colour", "shape", "gaze")
+    c, s, g = (_one_hot_index(arr[i * n : (i + 1) * n], names[i]) for i in range(3))
+    return c, s, g
+
+
+def encode_signal(signal: Signal, n_buttons: int) -> np.ndarray:
+    """``Signal(head, pointing)`` -> ``2 + N`` bits: nod ``10`` / shake ``01``, one-hot pointing."""
+    n = _check_n_buttons(n_buttons)
+    if not isinstance(signal, Signal):
+        raise ValueError(f"signal={signal!r} is not a Signal; expected Signal(head, pointing)")
+    if signal.pointing >= n:
+        raise ValueError(f"signal pointing={signal.pointing} is out of range; expected 0..{n - 1}")
+    bits = np.zeros(2 + n, dtype=np.int8)
+    bits[:2] = HEAD_BITS[signal.head]
+    bits[2 + signal.pointing] = 1
+    return bits
+
+
+def decode_signal(bits: Sequence[int] | np.ndarray, n_buttons: int) -> Signal:
+    """Inverse of :func:`encode_signal`."""
+    n = _check_n_buttons(n_buttons)
+    arr = _bit_vector(bits, 2 + n, "signal")
+    head = tuple(int(b) for b in arr[:2])
+    for name, code in HEAD_BITS.items():
+        if head == code:
+            return Signal(name, _one_hot_index(arr[2:], "pointing"))
+    raise ValueError(
+        f"head bits {list(head)} are not valid; expected [1, 0] (nod) or [0, 1] (shake)"
+    )
+
+
+class TaskStateEncoder:
+    """Encodes a task state (colour, shape, gaze) as ``3N`` one-hot bits.
+
+    Also encodes RBXCS's "signal", which is a task state.
+    """
+
+    def __init__(self, n_buttons: int = 5) -> None:
+        self.n_buttons = _check_n_buttons(n_buttons)
+        self.n_bits = 3 * self.n_buttons
+
+    def __call__(self, obs: Sequence[int] | np.ndarray) -> np.ndarray:
+        return one_hot_task_state(obs, self.n_buttons)
+
+    def decode(self, bits: Sequence[int] | np.ndarray) -> tuple[int, int, int]:
+        return decode_task_state(bits, self.n_buttons)
+
+
+class SignalEncoder:
+    """Encodes a :class:`Signal` as ``2 + N`` bits (Table 2's layout)."""
+
+    def __init__(self, n_buttons: int = 5) -> None:
+        self.n_buttons = _check_n_buttons(n_buttons)
+        self.n_bits = 2 + self.n_buttons
+
+    def __call__(self, signal: Signal) -> np.ndarray:
+        return encode_signal(signal, self.n_buttons)
+
+    def decode(self, bits: Sequence[int] | np.ndarray) -> Signal:
+        return decode_signal(bits, self.n_buttons)
+
+
+class BinaryEncoder:
+    """Passes an observation that is already bits (multiplexer, mazes) through as int8."""
+
+    def __init__(self, n_bits: int) -> None:
+        self.n_bits = check_int("n_bits", n_bits, 1)
+
+    def __call__(self, obs: Sequence[int] | np.ndarray) -> np.ndarray:
+        return _bit_vector(obs, self.n_bits, "observation")

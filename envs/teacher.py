@@ -1,0 +1,183 @@
+"""Simulated teachers: the social environment of SGXCS.
+
+A teacher looks at the button task's state (colour, shape, gaze) and may answer with a
+:class:`~envs.signals.Signal`. Three kinds share one interface (``signal``, ``signals_given``,
+``reset_budget``):
+
+- :class:`Teacher`: the simulated human of the paper, with options beyond it (engagement,
+  consistency, inverted head movements, ask-for-help, an interaction budget);
+- :class:`TaskStateTeacher`: RBXCS's "teacher", whose signal is the task state itself;
+- :class:`SilentTeacher`: never signals (plain XCS).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import Any, Protocol
+
+import numpy as np
+
+from envs._checks import check_bool, check_int, check_probability
+from envs.signals import NOD, SHAKE, Signal
+
+__all__ = ["BaseTeacher", "Signal", "SilentTeacher", "TaskStateTeacher", "Teacher"]
+
+
+class _ButtonTask(Protocol):
+    """What a :class:`Teacher` needs of the task: the button count and who is who."""
+
+    n_buttons: int
+
+    def button_of(self, colour: int, shape: int) -> int: ...
+
+
+class BaseTeacher(ABC):
+    """The interface every teacher offers."""
+
+    def __init__(self) -> None:
+        self.signals_given = 0
+
+    @abstractmethod
+    def signal(self, task_state: Any, *, contingency_knows: bool = False) -> Any:
+        """The signal for ``task_state`` (None for no signal)."""
+
+    def reset_budget(self) -> None:
+        """Forget the signals given so far (``signals_given`` back to 0)."""
+        self.signals_given = 0
+
+
+def _task_state(task_state: Sequence[int] | np.ndarray, n_buttons: int) -> tuple[int, int, int]:
+    arr = np.asarray(task_state)
+    if arr.shape != (3,):
+        raise ValueError(
+            f"task_state={task_state!r} has shape {arr.shape}; expected (3,): (colour, shape, gaze)"
+        )
+    if not np.issubdtype(arr.dtype, np.integer) or ((arr < 0) | (arr >= n_buttons)).any():
+        raise ValueError(
+            f"task_state={task_state!r} is out of range; expected integers in 0..{n_buttons - 1}"
+        )
+    c, s, g = (int(v) for v in arr)
+    return c, s, g
+
+
+class Teacher(BaseTeacher):
+    """The simulated human of the button task.
+
+    By default (the paper's teacher) it is deterministic and signals in every state: a nod if
+    the robot gazes at the target, else a shake, and it points at the target.
+
+    Options (all draws come from the teacher's own ``numpy.random.Generator``, seeded by
+    ``seed``):
+
+    - ``engagement``: probability of signalling at all; otherwise ``signal`` returns None.
+    - ``consistency``: probability that a signal is right. A wrong signal has its head
+      movement flipped *and* points at a uniformly random button other than the target.
+    - ``inverted``: nod and shake swapped (applied last, to right and wrong signals alike).
+    - ``ask_for_help``: signal only when called with ``contingency_knows=False`` (the robot
+      asks when its contingency model has nothing for the state).
+    - ``budget``: most signals ever given (None = unlimited); ``signals_given`` counts them
+      and ``reset_budget()`` sets it back to 0.
+
+    The target is found from the task state's colour and shape through ``env``
+    (``env.unwrapped.button_of``), the button task being watched; build one with
+    :meth:`for_env` or pass ``env=``.
+    """
+
+    def __init__(
+        self,
+        n_buttons: int = 5,
+        *,
+        env: Any = None,
+        engagement: float = 1.0,
+        consistency: float = 1.0,
+        inverted: bool = False,
+        ask_for_help: bool = False,
+        budget: int | None = None,
+        seed: int | None = None,
+    ) -> None:
+        super().__init__()
+        self.n_buttons = check_int("n_buttons", n_buttons, 2)
+        self.engagement = check_probability("engagement", engagement)
+        self.consistency = check_probability("consistency", consistency)
+        self.budget: int | None = None if budget is None else check_int("budget", budget, 0)
+        self.inverted = check_bool("inverted", inverted)
+        self.ask_for_help = check_bool("ask_for_help", ask_for_help)
+        self.env = env
+        if env is not None:
+            task = env.unwrapped
+            if task.n_buttons != self.n_buttons:
+                raise ValueError(
+                    f"n_buttons={self.n_buttons} does not match the env's "
+                    f"n_buttons={task.n_buttons}; expected the same number"
+                )
+        self.rng = np.random.default_rng(seed)
+
+    @classmethod
+    def for_env(cls, env: Any, **options: Any) -> Teacher:
+        """A teacher watching ``env`` (a ButtonPressEnv, wrapped or not)."""
+        return cls(env.unwrapped.n_buttons, env=env, **options)
+
+    @property
+    def budget_left(self) -> int | None:
+        """Signals still allowed (None when unlimited)."""
+        return None if self.budget is None else max(self.budget - self.signals_given, 0)
+
+    def correct_signal(self, task_state: Sequence[int] | np.ndarray) -> Signal:
+        """The paper's signal for ``task_state``: nod iff gazing at the target; point at it."""
+        colour, shape, gaze = _task_state(task_state, self.n_buttons)
+        target = self._task().button_of(colour, shape)
+        return Signal(NOD if gaze == target else SHAKE, target)
+
+    def signal(
+        self, task_state: Sequence[int] | np.ndarray, *, contingency_knows: bool = False
+    ) -> Signal | None:
+        """The teacher's signal for ``task_state`` (colour, shape, gaze), or None."""
+        if self.ask_for_help and contingency_knows:
+            return None
+        if self.budget is not None and self.signals_given >= self.budget:
+            return None
+        if self.engagement < 1.0 and not self.rng.random() < self.engagement:
+            return None
+        sig = self.correct_signal(task_state)
+        if self.consistency < 1.0 and not self.rng.random() < self.consistency:
+            other = int(self.rng.integers(self.n_buttons - 1))
+            other += int(other >= sig.pointing)  # skip the target: uniform over the other buttons
+            sig = Signal(sig.flipped().head, other)
+        if self.inverted:
+            sig = sig.flipped()
+        self.signals_given += 1
+        return sig
+
+    def _task(self) -> _ButtonTask:
+        if self.env is None:
+            raise RuntimeError(
+                "this Teacher has no env to find the target in; build it with "
+                "Teacher.for_env(env) or Teacher(..., env=env)"
+            )
+        return self.env.unwrapped
+
+
+class TaskStateTeacher(BaseTeacher):
+    """RBXCS's teacher: the signal is the task state itself, always (as a tuple of ints).
+
+    It ignores ``contingency_knows`` and has no budget; ``signals_given`` still counts.
+    """
+
+    def signal(
+        self, task_state: Sequence[int] | np.ndarray, *, contingency_knows: bool = False
+    ) -> tuple[int, ...]:
+        arr = np.asarray(task_state)
+        if arr.ndim != 1:
+            raise ValueError(
+                f"task_state={task_state!r} has shape {arr.shape}; expected a 1-D observation"
+            )
+        self.signals_given += 1
+        return tuple(int(v) for v in arr)
+
+
+class SilentTeacher(BaseTeacher):
+    """A teacher who never signals: ``signal`` is always None (plain XCS)."""
+
+    def signal(self, task_state: Any, *, contingency_knows: bool = False) -> None:
+        return None

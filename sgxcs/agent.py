@@ -1,0 +1,178 @@
+"""Algorithm 1 of Najar et al. (2015): the Socially Guided agent that drives a Task Model, a Social
+Model and a Contingency Model.
+
+XCS, RBXCS and SGXCS are configurations of this one agent: no social model (or a silent teacher)
+gives XCS; a "teacher" whose signal is the task state itself gives RBXCS; a simulated human gives
+SGXCS. The agent sees bit vectors only (task states and encoded signals); the environment loop
+that calls it lives in ``experiments.runner``.
+
+One step of a learning problem is ``step`` (lines 1-13) then ``feedback`` (lines 15-18).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from .protocols import Contingency, Model
+
+SOCIAL_MODES = ("reward", "qvalue")
+BOOTSTRAP_PREDICTIONS = ("confident", "system")
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Choices the paper leaves open, as options.
+
+    social_mode:          "reward": the Social Model learns the immediate task reward of each
+                          (signal, action), as in the paper; "qvalue": it learns state-action
+                          values, target ``r + γ max_a' Q_S(s'_S, a')`` (the paper's future work).
+    bootstrap_prediction: "confident": line 10's ``max_fit_prediction`` (the prediction of the
+                          fittest classifier); "system": the fitness-weighted prediction (ablation).
+    bootstrap_experience: the social bootstrap (line 11) counts as experience of the Task Model's
+                          classifiers (experience + 1, MAM learning rate). Default True: it is an
+                          update of their estimates like any other.
+    bootstrap_ga:         the social bootstrap may trigger the GA in the bootstrapped action sets.
+                          Default False: the GA then runs where XCS runs it (the action set of the
+                          action taken), so that SGXCS differs from XCS by the bootstrap alone.
+    gamma:                discount of the "qvalue" mode's target (Table 1: 0.7).
+    """
+
+    social_mode: str = "reward"
+    bootstrap_prediction: str = "confident"
+    bootstrap_experience: bool = True
+    bootstrap_ga: bool = False
+    gamma: float = 0.7
+
+    def __post_init__(self) -> None:
+        if self.social_mode not in SOCIAL_MODES:
+            raise ValueError(
+                f"social_mode={self.social_mode!r}; expected one of {list(SOCIAL_MODES)}"
+            )
+        if self.bootstrap_prediction not in BOOTSTRAP_PREDICTIONS:
+            raise ValueError(
+                f"bootstrap_prediction={self.bootstrap_prediction!r}; "
+                f"expected one of {list(BOOTSTRAP_PREDICTIONS)}"
+            )
+        for key in ("bootstrap_experience", "bootstrap_ga"):
+            if not isinstance(getattr(self, key), bool):
+                raise ValueError(f"{key}={getattr(self, key)!r}; expected true or false")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise ValueError(f"gamma={self.gamma!r}; expected a discount in [0, 1]")
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> AgentConfig:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown agent option(s) {unknown}; expected some of {sorted(known)}")
+        return cls(**dict(values))
+
+
+class SociallyGuidedAgent:
+    """Task Model + Social Model + Contingency Model, wired as Algorithm 1.
+
+    ``social_model`` and ``contingency`` are both given (SGXCS, RBXCS) or both None (XCS).
+    """
+
+    def __init__(
+        self,
+        task_model: Model,
+        social_model: Model | None = None,
+        contingency: Contingency | None = None,
+        config: AgentConfig | None = None,
+    ):
+        if (social_model is None) != (contingency is None):
+            raise ValueError("social_model and contingency go together: give both or neither")
+        if social_model is not None and social_model.n_actions != task_model.n_actions:
+            raise ValueError(
+                f"social model has {social_model.n_actions} actions, task model "
+                f"{task_model.n_actions}: Algorithm 1 needs one action set A for both"
+            )
+        self.task_model = task_model
+        self.social_model = social_model
+        self.contingency = contingency
+        self.config = config if config is not None else AgentConfig()
+        self._t_state: np.ndarray | None = None
+        self._s_state: Any | None = None
+        self._action: int | None = None
+        self.bootstraps = 0  # number of social bootstraps (lines 7-11) so far
+
+    @property
+    def n_actions(self) -> int:
+        return self.task_model.n_actions
+
+    def knows(self, task_state: np.ndarray) -> bool:
+        """Does the contingency model hold a signal for this task state? (for ask-for-help)"""
+        return self.contingency is not None and self.contingency.social_state(task_state) is not None
+
+    def step(self, task_state: np.ndarray, signal: Any | None, explore: bool, learn: bool) -> int:
+        """Lines 1-13: take in the task state and the teacher's signal (or None), update the
+        contingency, bootstrap the Task Model from the Social Model, and choose an action.
+
+        A problem that does not learn (a test problem) skips lines 2-11: it only acts.
+        """
+        self._t_state = task_state  # line 1
+        self._s_state = None
+        if learn and self.contingency is not None:
+            if signal is not None:  # lines 2-4
+                self.contingency.observe(task_state, signal)
+            self._s_state = self.contingency.social_state(task_state)  # line 5
+            if self._s_state is not None:  # lines 7-11
+                self._bootstrap(task_state, self._s_state)
+        self._action = self.task_model.act(task_state, explore)  # line 13
+        return self._action
+
+    def _bootstrap(self, task_state: np.ndarray, s_state: Any) -> None:
+        """Lines 8-11: every action's social prediction becomes a target for the Task Model."""
+        social_pred = self.social_model.predict(s_state)  # line 8
+        values = (
+            social_pred.confident
+            if self.config.bootstrap_prediction == "confident"
+            else social_pred.system
+        )
+        for a in range(self.n_actions):  # line 9
+            if social_pred.support[a]:
+                self.task_model.learn_target(  # lines 10-11
+                    task_state,
+                    a,
+                    float(values[a]),
+                    experience=self.config.bootstrap_experience,
+                    ga=self.config.bootstrap_ga,
+                )
+        self.bootstraps += 1
+
+    def feedback(
+        self, reward: float, next_task_state: np.ndarray | None, done: bool, learn: bool
+    ) -> None:
+        """Lines 14-18: the task reward updates the Task Model and, where the contingency gave
+        a social state, the Social Model."""
+        if self._action is None:
+            raise RuntimeError("feedback() before step()")
+        if learn:
+            self.task_model.learn(  # line 15
+                self._t_state, self._action, reward, next_task_state, done
+            )
+            if self._s_state is not None:  # lines 17-18
+                self._learn_social(reward, next_task_state, done)
+        self._action = None
+
+    def _learn_social(self, reward: float, next_task_state: np.ndarray | None, done: bool) -> None:
+        if self.config.social_mode == "reward" or done:
+            # single-step: the social model predicts the immediate reward
+            self.social_model.learn(self._s_state, self._action, reward, None, True)
+            return
+        # "qvalue": r + γ max_a' Q_S(s'_S, a'), where s'_S is the contingency's signal for the
+        # next task state; where it knows none, the Task Model's value of that state stands in.
+        next_s = self.contingency.social_state(next_task_state)
+        if next_s is not None:
+            value = self.social_model.predict(next_s).max_value()
+        else:
+            value = self.task_model.predict(next_task_state).max_value()
+        self.social_model.learn_target(
+            self._s_state, self._action, reward + self.config.gamma * value,
+            experience=True, ga=True,
+        )  # fmt: skip

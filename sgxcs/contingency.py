@@ -1,0 +1,76 @@
+"""The count-based Contingency Model of section 3.2.3: joint counts of (task state, signal).
+
+``social_state(s')`` is ``argmax_s P(s | s')``, i.e. the signal seen most often with the task
+state s' (ties go to the signal seen first with it), or None where s' was never seen with a signal.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def state_key(state: Any) -> bytes | tuple:
+    """A hashable key for a task state or signal given as a bit vector (or any hashable)."""
+    if isinstance(state, np.ndarray):
+        return state.astype(np.int8, copy=False).tobytes()
+    try:
+        hash(state)
+    except TypeError:
+        return np.asarray(state, dtype=np.int8).tobytes()
+    return state
+
+
+class CountContingency:
+    """Joint counts n(s', s) of task states s' and signals s; P(s | s') = n(s', s) / n(s')."""
+
+    def __init__(self) -> None:
+        self._counts: dict[Any, dict[Any, int]] = {}
+        self._signals: dict[Any, Any] = {}
+        self.observations = 0
+
+    def observe(self, task_state: Any, signal: Any) -> None:
+        """Count one (task state, signal) pair (Algorithm 1, line 4)."""
+        if signal is None:
+            raise ValueError("signal is None: only given signals are observed")
+        key = state_key(signal)
+        self._signals.setdefault(key, signal)
+        row = self._counts.setdefault(state_key(task_state), {})
+        row[key] = row.get(key, 0) + 1
+        self.observations += 1
+
+    def knows(self, task_state: Any) -> bool:
+        """Has any signal been seen with this task state?"""
+        return state_key(task_state) in self._counts
+
+    def probabilities(self, task_state: Any) -> dict[Any, float]:
+        """P(signal | task state) over the signals seen with it (empty when none were)."""
+        row = self._counts.get(state_key(task_state), {})
+        total = sum(row.values())
+        return {self._signals[k]: n / total for k, n in row.items()} if total else {}
+
+    def social_state(self, task_state: Any) -> Any | None:
+        """The most likely signal for the task state, or None (Algorithm 1, line 5)."""
+        row = self._counts.get(state_key(task_state))
+        if not row:
+            return None
+        best = max(row, key=row.__getitem__)  # first maximum in insertion order
+        return self._signals[best]
+
+    def __len__(self) -> int:
+        """Number of task states with a known signal."""
+        return len(self._counts)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Counts as JSON-friendly lists (bit-vector states are written as lists of ints)."""
+
+        def out(key: Any) -> Any:
+            return list(np.frombuffer(key, dtype=np.int8).tolist()) if isinstance(key, bytes) else key
+
+        return {
+            "format": "sgxcs.contingency",
+            "counts": [
+                [out(s), out(k), n] for s, row in self._counts.items() for k, n in row.items()
+            ],
+        }

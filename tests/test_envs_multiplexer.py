@@ -1,0 +1,87 @@
+"""The Boolean multiplexer: the function, the env, and bad lengths."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from envs.multiplexer import MultiplexerEnv, address_bits, multiplexer
+
+
+@pytest.mark.parametrize(
+    ("bits", "expected"),
+    [
+        ([1, 0, 0, 0, 1, 0], 1),  # address 10 = 2 -> data bit 2
+        ([0, 0, 1, 0, 0, 0], 1),  # address 00 -> data bit 0
+        ([0, 1, 1, 0, 1, 1], 0),  # address 01 -> data bit 1
+        ([1, 1, 0, 0, 0, 1], 1),  # address 11 -> data bit 3
+        ([1, 1, 1, 1, 1, 0], 0),
+    ],
+)
+def test_six_multiplexer_by_hand(bits, expected):
+    assert multiplexer(bits) == expected
+
+
+@pytest.mark.parametrize(
+    ("bits", "expected"),
+    [
+        ([0, 1, 1, 0, 0, 0, 1, 0, 0, 0, 0], 1),  # address 011 = 3 -> data bit 3
+        ([1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 1], 1),  # address 111 = 7 -> the last bit
+        ([1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0], 0),
+        ([0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0], 1),
+        ([1, 0, 0, 1, 1, 1, 1, 0, 1, 1, 1], 0),  # address 100 = 4
+    ],
+)
+def test_eleven_multiplexer_by_hand(bits, expected):
+    assert multiplexer(bits) == expected
+
+
+def test_six_multiplexer_truth_table():
+    for bits in itertools.product((0, 1), repeat=6):
+        assert multiplexer(bits) == bits[2 + 2 * bits[0] + bits[1]]
+
+
+@pytest.mark.parametrize("n_bits", [7, 0, 5, 12, 21, -6])
+def test_invalid_lengths_refused(n_bits):
+    with pytest.raises(ValueError, match=rf"n_bits={n_bits} is not a valid multiplexer length"):
+        MultiplexerEnv(n_bits=n_bits)
+
+
+def test_invalid_length_message_lists_valid_lengths():
+    with pytest.raises(ValueError, match=r"6, 11, 20, 37, 70"):
+        MultiplexerEnv(n_bits=7)
+    with pytest.raises(ValueError):
+        MultiplexerEnv(n_bits=6.0)
+    with pytest.raises(ValueError):
+        multiplexer([1, 0, 2, 0, 0, 0])
+
+
+@pytest.mark.parametrize(
+    ("n_bits", "k"), [(3, 1), (6, 2), (11, 3), (20, 4), (37, 5), (70, 6), (135, 7)]
+)
+def test_valid_lengths(n_bits, k):
+    assert address_bits(n_bits) == k
+    env = MultiplexerEnv(n_bits)
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (n_bits,) and obs.dtype == np.int8
+
+
+def test_rewards_and_one_step_episodes():
+    env = MultiplexerEnv(11)
+    for seed in range(20):
+        obs, info = env.reset(seed=seed)
+        assert info == {"optimal_steps": 1}
+        answer = multiplexer(obs)
+        _, reward, terminated, truncated, info = env.step(answer)
+        assert (reward, terminated, truncated, info) == (1000.0, True, False, {"success": True})
+        env.reset(seed=seed)
+        _, reward, terminated, _, info = env.step(1 - answer)
+        assert (reward, terminated, info) == (0.0, True, {"success": False})
+
+
+def test_bad_action_and_render():
+    env = MultiplexerEnv(6, render_mode="ansi")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action=2"):
+        env.step(2)
+    assert isinstance(env.render(), str)
