@@ -48,3 +48,10 @@ def check_bool(name: str, value: Any) -> bool:
     if not isinstance(value, bool | np.bool_):
         raise ValueError(f"{name}={value!r} is not valid; expected True or False")
     return bool(value)
+
+
+def valid_action(action: Any, space: Any) -> bool:
+    """``space.contains(action)`` for a Discrete space, without its cost on plain integers."""
+    if isinstance(action, (int, np.integer)) and not isinstance(action, bool):
+        return space.start <= action < space.start + space.n
+    return bool(space.contains(action))

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs._checks import check_int, check_render_mode
+from envs._checks import check_int, check_render_mode, valid_action
 
 PRESS = 0
 REWARD_RIGHT_PRESS = 1000.0
@@ -127,7 +127,7 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._target is None or self._gaze is None:
             raise RuntimeError("call reset() before step()")
-        if not self.action_space.contains(action):
+        if not valid_action(action, self.action_space):
             raise ValueError(
                 f"action={action!r} is not in the action space 0..{self.n_buttons} "
                 "(0 = press, i = gaze at button i-1)"

@@ -31,9 +31,12 @@ def _bit_vector(bits: Sequence[int] | np.ndarray, length: int, what: str) -> np.
     arr = np.asarray(bits)
     if arr.shape != (length,):
         raise ValueError(f"{what} bits={bits!r} have shape {arr.shape}; expected ({length},)")
-    if not np.isin(arr, (0, 1)).all():
+    out = arr.astype(np.int8)
+    if arr.dtype != np.int8 and not np.array_equal(out, arr):
         raise ValueError(f"{what} bits={bits!r} are not all 0 or 1; expected a bit vector")
-    return arr.astype(np.int8)
+    if out.size and (out.min() < 0 or out.max() > 1):
+        raise ValueError(f"{what} bits={bits!r} are not all 0 or 1; expected a bit vector")
+    return out
 
 
 def _one_hot_index(part: np.ndarray, what: str) -> int:

@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs._checks import check_bool, check_render_mode
+from envs._checks import check_bool, check_render_mode, valid_action
 from envs.grid import Cell, Grid
 
 FOOD_REWARD = 1000.0
@@ -259,7 +259,7 @@ class MazeEnv(gym.Env[np.ndarray, np.int64]):
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._position is None:
             raise RuntimeError("call reset() before step()")
-        if not self.action_space.contains(action):
+        if not valid_action(action, self.action_space):
             raise ValueError(f"action={action!r} is not in the action space 0..7")
         self._position = self.grid.move(self._position, int(action))
         success = self.grid[self._position] in "FG"

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs._checks import check_render_mode
+from envs._checks import check_render_mode, valid_action
 
 REWARD_CORRECT = 1000.0
 REWARD_WRONG = 0.0
@@ -113,7 +113,7 @@ class MultiplexerEnv(gym.Env[np.ndarray, np.int64]):
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._bits is None:
             raise RuntimeError("call reset() before step()")
-        if not self.action_space.contains(action):
+        if not valid_action(action, self.action_space):
             raise ValueError(f"action={action!r} is not in the action space {{0, 1}}")
         self._last_action = int(action)
         success = self._last_action == self.answer

@@ -12,8 +12,9 @@ One step of a learning problem is ``step`` (lines 1-13) then ``feedback`` (lines
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 

@@ -92,7 +92,7 @@ def delete_from_population(P, g: np.ndarray, rng, rows: np.ndarray) -> int:
             for r in range(rows.shape[0]):
                 if rows[r] == victim:
                     rows[r] = -1
-                elif rows[r] == moved:
+                elif moved >= 0 and rows[r] == moved:
                     rows[r] = victim
         removed += 1
     return removed
@@ -280,7 +280,7 @@ def run_ga(P, aset_idx: np.ndarray, x: np.ndarray, t: int, g: np.ndarray, rng) -
     """RUN GA in [A] (situation x, time t) when due; returns True when it ran."""
     if aset_idx.shape[0] == 0 or not ga_due(P, aset_idx, t, g[G_THETA_GA]):
         return False
-    cond, act, pred, err, fit, aset, exp, ts, num, meta = P
+    cond, act, pred, err, fit, aset, exp, ts, num, meta = P[:10]
     for i in aset_idx:
         ts[i] = t
     if g[G_SELECTION] == SEL_TOURNAMENT:

@@ -7,6 +7,10 @@ moves the last live row into its place, so the live rows stay contiguous.
 The compiled routines take the population as one tuple (``Population.arrays``) so their signatures
 stay short; ``meta`` holds ``[n_macro, n_micro, version]`` where ``version`` grows whenever rows are
 added, removed or moved (index sets such as [M] are stale after that).
+
+Matching reads a packed copy of the conditions kept beside them: per 64 inputs, a ``care`` word
+(1 where the allele is specific) and a ``value`` word (the specific bits), so a row matches x when
+``(x ^ value) & care == 0`` for every word. ``append`` and ``remove`` keep the copy in step.
 """
 
 from __future__ import annotations
@@ -36,13 +40,16 @@ class Population:
         self.ts = np.zeros(capacity, dtype=np.int64)
         self.num = np.zeros(capacity, dtype=np.int64)
         self.meta = np.zeros(3, dtype=np.int64)
+        words = (n_inputs + 63) // 64
+        self.care = np.zeros((capacity, words), dtype=np.uint64)
+        self.value = np.zeros((capacity, words), dtype=np.uint64)
 
     @property
     def arrays(self) -> tuple:
         """The tuple every compiled routine takes, in this fixed order."""
         return (
             self.cond, self.act, self.pred, self.err, self.fit, self.aset,
-            self.exp, self.ts, self.num, self.meta,
+            self.exp, self.ts, self.num, self.meta, self.care, self.value,
         )  # fmt: skip
 
     @property
@@ -80,11 +87,36 @@ class Population:
 
 
 @njit(cache=True)
-def matches(cond: np.ndarray, i: int, x: np.ndarray) -> bool:
-    """Does the condition of row i match the input x?"""
+def pack_input(x: np.ndarray, words: int) -> np.ndarray:
+    """x as 64-bit words, input j at bit j % 64 of word j // 64."""
+    out = np.zeros(words, dtype=np.uint64)
     for j in range(x.shape[0]):
+        if x[j] == 1:
+            out[j >> 6] |= np.uint64(1) << np.uint64(j & 63)
+    return out
+
+
+@njit(cache=True)
+def pack_condition(P, i: int) -> None:
+    """Refresh the packed words of row i from its condition."""
+    cond, care, value = P[0], P[10], P[11]
+    care[i, :] = 0
+    value[i, :] = 0
+    for j in range(cond.shape[1]):
         c = cond[i, j]
-        if c != DONT_CARE and c != x[j]:
+        if c != DONT_CARE:
+            bit = np.uint64(1) << np.uint64(j & 63)
+            care[i, j >> 6] |= bit
+            if c == 1:
+                value[i, j >> 6] |= bit
+
+
+@njit(cache=True)
+def matches(P, i: int, xw: np.ndarray) -> bool:
+    """Does row i match the packed input xw?"""
+    care, value = P[10], P[11]
+    for w in range(xw.shape[0]):
+        if (xw[w] ^ value[i, w]) & care[i, w]:
             return False
     return True
 
@@ -92,14 +124,23 @@ def matches(cond: np.ndarray, i: int, x: np.ndarray) -> bool:
 @njit(cache=True)
 def match_set(P, x: np.ndarray) -> np.ndarray:
     """[M]: the rows whose condition matches x, in row order."""
-    cond = P[0]
     n = P[9][META_MACRO]
+    care, value = P[10], P[11]
+    words = care.shape[1]
+    xw = pack_input(x, words)
     out = np.empty(n, dtype=np.int64)
     k = 0
-    for i in range(n):
-        if matches(cond, i, x):
-            out[k] = i
-            k += 1
+    if words == 1:
+        x0 = xw[0]
+        for i in range(n):
+            if not ((x0 ^ value[i, 0]) & care[i, 0]):
+                out[k] = i
+                k += 1
+    else:
+        for i in range(n):
+            if matches(P, i, xw):
+                out[k] = i
+                k += 1
     return out[:k]
 
 
@@ -119,9 +160,10 @@ def action_set(P, mset: np.ndarray, action: int) -> np.ndarray:
 @njit(cache=True)
 def append(P, cond_row, action, p, e, f, a_s, experience, timestamp, numerosity) -> int:
     """Add a macro-classifier at the end of the live rows; returns its row."""
-    cond, act, pred, err, fit, aset, exp, ts, num, meta = P
+    cond, act, pred, err, fit, aset, exp, ts, num, meta = P[:10]
     i = meta[META_MACRO]
     cond[i, :] = cond_row
+    pack_condition(P, i)
     act[i] = action
     pred[i] = p
     err[i] = e
@@ -142,7 +184,7 @@ def remove(P, i: int) -> int:
 
     Returns the row that moved (now at i), or -1 when i was the last row.
     """
-    cond, act, pred, err, fit, aset, exp, ts, num, meta = P
+    cond, act, pred, err, fit, aset, exp, ts, num, meta = P[:10]
     last = meta[META_MACRO] - 1
     meta[META_MICRO] -= num[i]
     meta[META_MACRO] = last
@@ -150,6 +192,8 @@ def remove(P, i: int) -> int:
     if i == last:
         return -1
     cond[i, :] = cond[last, :]
+    P[10][i, :] = P[10][last, :]
+    P[11][i, :] = P[11][last, :]
     act[i] = act[last]
     pred[i] = pred[last]
     err[i] = err[last]
@@ -164,15 +208,23 @@ def remove(P, i: int) -> int:
 @njit(cache=True)
 def find_identical(P, cond_row: np.ndarray, action: int) -> int:
     """The row with exactly this condition and action, or -1."""
-    cond, act = P[0], P[1]
+    act, care, value = P[1], P[10], P[11]
     n = P[9][META_MACRO]
-    L = cond_row.shape[0]
+    words = care.shape[1]
+    c_care = np.zeros(words, dtype=np.uint64)
+    c_value = np.zeros(words, dtype=np.uint64)
+    for j in range(cond_row.shape[0]):
+        if cond_row[j] != DONT_CARE:
+            bit = np.uint64(1) << np.uint64(j & 63)
+            c_care[j >> 6] |= bit
+            if cond_row[j] == 1:
+                c_value[j >> 6] |= bit
     for i in range(n):
         if act[i] != action:
             continue
         same = True
-        for j in range(L):
-            if cond[i, j] != cond_row[j]:
+        for w in range(words):
+            if care[i, w] != c_care[w] or value[i, w] != c_value[w]:
                 same = False
                 break
         if same:

@@ -1,0 +1,134 @@
+"""Build a run's components (env, encoders, models, teacher, contingency, agent) from a config.
+
+Every component that draws random numbers gets its own seed, spawned from the run's seed in a
+fixed order, so the same config and seed give the same run.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import envs  # noqa: F401  (registers the sgxcs/ environments)
+from envs import BinaryEncoder, SignalEncoder, TaskStateEncoder
+from envs.teacher import BaseTeacher, SilentTeacher, TaskStateTeacher, Teacher
+from sgxcs.agent import AgentConfig, SociallyGuidedAgent
+from sgxcs.config import XCSConfig
+from sgxcs.contingency import CountContingency
+from sgxcs.xcs import XCS
+
+COMPONENTS = ("env", "task", "social", "teacher", "contingency")
+
+
+def component_seeds(seed: int) -> dict[str, int]:
+    """One independent seed per component, derived from the run's seed."""
+    children = np.random.SeedSequence(seed).spawn(len(COMPONENTS))
+    return {name: int(c.generate_state(1)[0]) for name, c in zip(COMPONENTS, children)}
+
+
+def build_xcs(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> XCS:
+    params = dict(params)
+    base = XCSConfig.preset(params.pop("preset", "butz_wilson"))
+    return XCS(n_inputs, n_actions, XCSConfig.from_dict(params, base=base), seed=seed)
+
+
+#: model name -> "module:function"; a builder takes (params, n_inputs, n_actions, seed).
+#: Neural models are imported only when a config names them (so torch loads only then).
+MODELS: dict[str, str] = {
+    "xcs": "experiments.build:build_xcs",
+    "qtable": "sgxcs.qtable:build",
+    "dqn": "neural.dqn:build",
+    "mlp": "neural.social:build",
+}
+CONTINGENCIES: dict[str, str] = {
+    "counts": "experiments.build:build_counts",
+    "learned": "neural.contingency:build",
+}
+
+
+def build_counts(params: dict[str, Any], n_inputs: int, n_signals: int, seed: int):
+    if params:
+        raise ValueError(f"the count contingency takes no options; got {sorted(params)}")
+    return CountContingency()
+
+
+def _load(registry: dict[str, str], name: str, what: str) -> Callable:
+    if name not in registry:
+        raise ValueError(f"{what}={name!r}: expected one of {sorted(registry)}")
+    module, func = registry[name].split(":")
+    return getattr(importlib.import_module(module), func)
+
+
+def build_model(section: dict[str, Any], n_inputs: int, n_actions: int, seed: int):
+    params = dict(section)
+    name = params.pop("model", "xcs")
+    return _load(MODELS, name, "model")(params, n_inputs, n_actions, seed)
+
+
+@dataclass
+class Run:
+    """Everything one run needs, built and seeded."""
+
+    env: gym.Env
+    encode_state: Callable[[Any], np.ndarray]
+    encode_signal: Callable[[Any], np.ndarray] | None
+    teacher: BaseTeacher | None
+    agent: SociallyGuidedAgent
+    seeds: dict[str, int]
+
+
+def state_encoder(env: gym.Env):
+    space = env.observation_space
+    if isinstance(space, gym.spaces.MultiBinary):
+        return BinaryEncoder(int(np.prod(space.shape)))
+    n_buttons = getattr(env.unwrapped, "n_buttons", None)
+    if n_buttons is not None:
+        return TaskStateEncoder(n_buttons)
+    raise ValueError(f"no bit encoder for the observation space {space}")
+
+
+def build(config: dict[str, Any], seed: int) -> Run:
+    """All components of a run from a resolved config (see ``experiments.config``)."""
+    seeds = component_seeds(seed)
+    env = gym.make(config["run"]["env"], **config.get("env", {}))
+    if not isinstance(env.action_space, gym.spaces.Discrete):
+        raise ValueError(f"{config['run']['env']}: expected a Discrete action space")
+    n_actions = int(env.action_space.n)
+    encode_state = state_encoder(env)
+    task = build_model(config.get("task", {}), encode_state.n_bits, n_actions, seeds["task"])
+
+    teacher_cfg = dict(config.get("teacher", {}))
+    kind = teacher_cfg.pop("kind", "none")
+    teacher: BaseTeacher | None = None
+    encode_signal = None
+    social = contingency = None
+    if kind != "none":
+        if kind == "paper":
+            teacher = Teacher.for_env(env, seed=seeds["teacher"], **teacher_cfg)
+            encode_signal = SignalEncoder(env.unwrapped.n_buttons)
+        elif kind == "task_state":
+            if teacher_cfg:
+                raise ValueError(f"the task_state teacher takes no options; got {sorted(teacher_cfg)}")
+            teacher = TaskStateTeacher()
+            encode_signal = encode_state  # the "signal" is the task state itself
+        else:
+            if teacher_cfg:
+                raise ValueError(f"the silent teacher takes no options; got {sorted(teacher_cfg)}")
+            teacher = SilentTeacher()
+            encode_signal = SignalEncoder(env.unwrapped.n_buttons)
+        n_signal_bits = encode_signal.n_bits
+        social = build_model(config["social"], n_signal_bits, n_actions, seeds["social"])
+        cont_cfg = dict(config.get("contingency", {}))
+        cont_name = cont_cfg.pop("model", "counts")
+        contingency = _load(CONTINGENCIES, cont_name, "contingency.model")(
+            cont_cfg, encode_state.n_bits, n_signal_bits, seeds["contingency"]
+        )
+    agent = SociallyGuidedAgent(
+        task, social, contingency, AgentConfig.from_dict(config.get("agent", {}))
+    )
+    return Run(env, encode_state, encode_signal, teacher, agent, seeds)

@@ -1,0 +1,135 @@
+"""Experiment configs: TOML files in ``experiments/configs/``, ``--set section.key=value``
+overrides, and a check of every section and key against what the runner knows.
+
+A config has these sections (all optional but ``run``):
+
+- ``[run]``: ``env`` (a registered gymnasium id), ``problems`` (total problems, explore and
+  exploit alternating, explore first), ``headline`` (``mux``, ``maze`` or ``convergence``),
+  ``window`` (convergence window of exploit problems), ``exploit_learning`` (false: exploit
+  problems learn nothing, as in Wilson's experiments).
+- ``[env]``: keyword arguments for ``gymnasium.make``.
+- ``[task]`` and ``[social]``: ``model`` (``xcs``, ``dqn``, ``mlp``, ``qtable``), ``preset`` and
+  any model parameter (for XCS, the fields of ``XCSConfig``).
+- ``[teacher]``: ``kind`` (``none``, ``paper``, ``task_state``, ``silent``) and the options of
+  ``envs.teacher.Teacher``.
+- ``[contingency]``: ``model`` (``counts`` or ``learned``) and its options.
+- ``[agent]``: the fields of ``sgxcs.agent.AgentConfig``.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+from typing import Any
+
+CONFIG_DIR = Path(__file__).parent / "configs"
+
+SECTIONS = ("run", "env", "task", "social", "teacher", "contingency", "agent")
+RUN_KEYS = {
+    "env": str,
+    "problems": int,
+    "headline": str,
+    "window": int,
+    "exploit_learning": bool,
+    "name": str,
+}
+RUN_DEFAULTS: dict[str, Any] = {
+    "headline": "convergence",
+    "window": 500,
+    "exploit_learning": False,
+}
+HEADLINES = ("mux", "maze", "convergence")
+TEACHER_KINDS = ("none", "paper", "task_state", "silent")
+
+
+def resolve_path(name: str | Path) -> Path:
+    """A config path as given, or the name of a bundled config (``mux11`` or ``mux11.toml``)."""
+    p = Path(name)
+    if p.exists():
+        return p
+    for candidate in (CONFIG_DIR / p.name, CONFIG_DIR / f"{p.name}.toml"):
+        if candidate.exists():
+            return candidate
+    bundled = sorted(q.stem for q in CONFIG_DIR.glob("*.toml"))
+    raise FileNotFoundError(f"config {str(name)!r} not found; bundled configs: {bundled}")
+
+
+def load(name: str | Path, overrides: list[str] | None = None) -> dict[str, Any]:
+    """Read a config, apply ``section.key=value`` overrides, check it and fill defaults."""
+    path = resolve_path(name)
+    try:
+        config = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{path}: not valid TOML ({e})") from e
+    config.setdefault("run", {}).setdefault("name", path.stem)
+    return resolve(config, overrides)
+
+
+def resolve(config: dict[str, Any], overrides: list[str] | None = None) -> dict[str, Any]:
+    """A checked copy of ``config`` with the overrides applied and run defaults filled in."""
+    config = copy.deepcopy(config)
+    for item in overrides or []:
+        apply_override(config, item)
+    check(config)
+    run = config["run"]
+    for key, value in RUN_DEFAULTS.items():
+        run.setdefault(key, value)
+    return config
+
+
+def parse_value(text: str) -> Any:
+    """A TOML value (``800``, ``0.5``, ``true``, ``"x"``); bare words are strings."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_override(config: dict[str, Any], item: str) -> None:
+    """Apply one ``section.key=value`` override in place."""
+    if "=" not in item:
+        raise ValueError(f"--set {item!r}: expected section.key=value, e.g. task.N=800")
+    key, text = item.split("=", 1)
+    parts = key.strip().split(".")
+    if len(parts) != 2 or not all(parts):
+        raise ValueError(f"--set {item!r}: expected section.key=value, e.g. task.N=800")
+    section, name = parts
+    if section not in SECTIONS:
+        raise ValueError(f"--set {item!r}: unknown section {section!r}; expected one of {SECTIONS}")
+    config.setdefault(section, {})[name] = parse_value(text.strip())
+
+
+def check(config: dict[str, Any]) -> None:
+    """Refuse unknown sections, unknown run keys, wrong types and missing essentials by name.
+
+    Model sections are checked by the model that reads them (so an unknown XCS parameter is
+    refused by ``XCSConfig``, naming it).
+    """
+    unknown = sorted(set(config) - set(SECTIONS))
+    if unknown:
+        raise ValueError(f"unknown config section(s) {unknown}; expected some of {list(SECTIONS)}")
+    for section in SECTIONS:
+        if section in config and not isinstance(config[section], dict):
+            raise ValueError(f"config section {section!r} must be a table")
+    run = config.get("run", {})
+    for key, value in run.items():
+        if key not in RUN_KEYS:
+            raise ValueError(f"unknown key run.{key}; expected some of {sorted(RUN_KEYS)}")
+        expected = RUN_KEYS[key]
+        if not isinstance(value, expected) or (expected is int and isinstance(value, bool)):
+            raise ValueError(f"run.{key}={value!r}: expected {expected.__name__}")
+    for key in ("env", "problems"):
+        if key not in run:
+            raise ValueError(f"config has no run.{key}")
+    if run["problems"] < 1:
+        raise ValueError(f"run.problems={run['problems']}: expected a positive number")
+    if run.get("window", 1) < 1:
+        raise ValueError(f"run.window={run['window']}: expected a positive number")
+    if run.get("headline", "convergence") not in HEADLINES:
+        raise ValueError(f"run.headline={run['headline']!r}: expected one of {list(HEADLINES)}")
+    kind = config.get("teacher", {}).get("kind", "none")
+    if kind not in TEACHER_KINDS:
+        raise ValueError(f"teacher.kind={kind!r}: expected one of {list(TEACHER_KINDS)}")
+    if kind != "none" and "social" not in config:
+        raise ValueError(f"teacher.kind={kind!r} needs a [social] model section")
