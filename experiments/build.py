@@ -113,7 +113,9 @@ def build(config: dict[str, Any], seed: int) -> Run:
             encode_signal = SignalEncoder(env.unwrapped.n_buttons)
         elif kind == "task_state":
             if teacher_cfg:
-                raise ValueError(f"the task_state teacher takes no options; got {sorted(teacher_cfg)}")
+                raise ValueError(
+                    f"the task_state teacher takes no options; got {sorted(teacher_cfg)}"
+                )
             teacher = TaskStateTeacher()
             encode_signal = encode_state  # the "signal" is the task state itself
         else:

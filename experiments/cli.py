@@ -32,8 +32,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("config", help="a TOML file, or the name of a bundled config (e.g. mux11)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", help="output folder (default results/NAME/seedS)")
-    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override a config value, e.g. --set task.N=1000 (repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a config value, e.g. --set task.N=1000 (repeatable)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
 

@@ -66,7 +66,9 @@ class CountContingency:
         """Counts as JSON-friendly lists (bit-vector states are written as lists of ints)."""
 
         def out(key: Any) -> Any:
-            return list(np.frombuffer(key, dtype=np.int8).tolist()) if isinstance(key, bytes) else key
+            return (
+                list(np.frombuffer(key, dtype=np.int8).tolist()) if isinstance(key, bytes) else key
+            )
 
         return {
             "format": "sgxcs.contingency",

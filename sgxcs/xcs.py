@@ -398,9 +398,7 @@ class XCS:
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             raise fail(f"not an sgxcs XCS file (format must be {FORMAT!r})")
         if data.get("format_version") != FORMAT_VERSION:
-            raise fail(
-                f"format_version {data.get('format_version')!r}; expected {FORMAT_VERSION}"
-            )
+            raise fail(f"format_version {data.get('format_version')!r}; expected {FORMAT_VERSION}")
         for key, mine in (("n_inputs", self.n_inputs), ("n_actions", self.n_actions)):
             if data.get(key) != mine:
                 raise fail(f"{key}={data.get(key)!r} does not match this model's {mine}")
@@ -420,8 +418,9 @@ class XCS:
             try:
                 cond = parse_condition(row["condition"], self.n_inputs)
                 action = int(row["action"])
-                values = [float(row[f]) for f in
-                          ("prediction", "error", "fitness", "action_set_size")]
+                values = [
+                    float(row[f]) for f in ("prediction", "error", "fitness", "action_set_size")
+                ]
                 ints = [int(row[f]) for f in ("experience", "time_stamp", "numerosity")]
             except (KeyError, TypeError, ValueError) as e:
                 raise fail(f"classifier {k}: {e}") from e
