@@ -12,13 +12,13 @@ import numpy as np
 
 
 def state_key(state: Any) -> bytes | tuple:
-    """A hashable key for a task state or signal given as a bit vector (or any hashable)."""
+    """A hashable key for a task state or signal: bit vectors (arrays, lists, tuples of small
+    ints) share one key per content; anything else must be hashable and is its own key."""
     if isinstance(state, np.ndarray):
         return state.astype(np.int8, copy=False).tobytes()
-    try:
-        hash(state)
-    except TypeError:
+    if isinstance(state, (list, tuple)):
         return np.asarray(state, dtype=np.int8).tobytes()
+    hash(state)  # anything else must be hashable (a Signal, a string, ...)
     return state
 
 
@@ -44,11 +44,12 @@ class CountContingency:
         """Has any signal been seen with this task state?"""
         return state_key(task_state) in self._counts
 
-    def probabilities(self, task_state: Any) -> dict[Any, float]:
-        """P(signal | task state) over the signals seen with it (empty when none were)."""
+    def probabilities(self, task_state: Any) -> list[tuple[Any, float]]:
+        """(signal, P(signal | task state)) for the signals seen with it, in order of first
+        sight (empty when none were)."""
         row = self._counts.get(state_key(task_state), {})
         total = sum(row.values())
-        return {self._signals[k]: n / total for k, n in row.items()} if total else {}
+        return [(self._signals[k], n / total) for k, n in row.items()]
 
     def social_state(self, task_state: Any) -> Any | None:
         """The most likely signal for the task state, or None (Algorithm 1, line 5)."""
