@@ -9,9 +9,23 @@ from sgxcs.config import XCSConfig
 
 def test_najar2015_is_table_1():
     c = XCSConfig.preset("najar2015")
-    table1 = dict(N=2000, beta=0.2, gamma=0.7, theta_ga=25, chi=0.8, mu=0.04, epsilon0=1,
-                  alpha=0.1, nu=5, p_init=10, epsilon_init=0, f_init=0.01, theta_del=20,
-                  theta_sub=20, p_hash=0.3)
+    table1 = dict(
+        N=2000,
+        beta=0.2,
+        gamma=0.7,
+        theta_ga=25,
+        chi=0.8,
+        mu=0.04,
+        epsilon0=1,
+        alpha=0.1,
+        nu=5,
+        p_init=10,
+        epsilon_init=0,
+        f_init=0.01,
+        theta_del=20,
+        theta_sub=20,
+        p_hash=0.3,
+    )
     for key, value in table1.items():
         assert getattr(c, key) == value, key
     assert c.name == "najar2015"
@@ -21,8 +35,14 @@ def test_butz_wilson_defaults():
     c = XCSConfig.preset("butz_wilson")
     assert c == XCSConfig()
     assert (c.N, c.beta, c.alpha, c.epsilon0, c.nu, c.gamma) == (400, 0.2, 0.1, 10.0, 5.0, 0.71)
-    assert (c.theta_ga, c.chi, c.mu, c.theta_del, c.delta, c.theta_sub) == (25, 0.8, 0.04, 20,
-                                                                           0.1, 20)
+    assert (c.theta_ga, c.chi, c.mu, c.theta_del, c.delta, c.theta_sub) == (
+        25,
+        0.8,
+        0.04,
+        20,
+        0.1,
+        20,
+    )
     assert (c.p_hash, c.p_init, c.epsilon_init, c.f_init) == (0.33, 0.0, 0.0, 0.01)
     assert c.mna(4) == 4 and XCSConfig(theta_mna=2).mna(4) == 2
 

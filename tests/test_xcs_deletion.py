@@ -19,8 +19,16 @@ def population(rows, n_inputs=3, n_actions=2, capacity=16):
 
 
 def cl(**kw):
-    base = dict(action=0, prediction=0.0, error=0.0, fitness=0.01, aset=1.0, experience=0,
-                timestamp=0, numerosity=1)
+    base = dict(
+        action=0,
+        prediction=0.0,
+        error=0.0,
+        fitness=0.01,
+        aset=1.0,
+        experience=0,
+        timestamp=0,
+        numerosity=1,
+    )
     base.update(kw)
     return base
 
@@ -67,9 +75,15 @@ def g_for(N, **kw):
 def test_delete_keeps_population_within_N():
     rng = np.random.default_rng(3)
     p = population(
-        [cl(aset=float(rng.uniform(0.5, 5)), numerosity=int(rng.integers(1, 4)),
-            fitness=float(rng.uniform(0.01, 1)), experience=int(rng.integers(0, 50)))
-         for _ in range(10)],
+        [
+            cl(
+                aset=float(rng.uniform(0.5, 5)),
+                numerosity=int(rng.integers(1, 4)),
+                fitness=float(rng.uniform(0.01, 1)),
+                experience=int(rng.integers(0, 50)),
+            )
+            for _ in range(10)
+        ],
     )
     total = p.n_micro
     removed = delete_from_population(p.arrays, g_for(total - 5), new_state(1), rows())
@@ -86,8 +100,13 @@ def test_delete_does_nothing_at_or_below_N():
 
 def test_delete_decrements_numerosity_before_removing_and_tracks_rows():
     # votes as * num: row 1 is the only one with a vote (as 1, num 3), so it is always chosen
-    p = population([cl(aset=0.0, prediction=0.0), cl(aset=1.0, numerosity=3, prediction=1.0),
-                    cl(aset=0.0, prediction=2.0)])
+    p = population(
+        [
+            cl(aset=0.0, prediction=0.0),
+            cl(aset=1.0, numerosity=3, prediction=1.0),
+            cl(aset=0.0, prediction=2.0),
+        ]
+    )
     tracked = rows(1, 2, 0)
     # sum num = 5 > N = 4: one micro-classifier of row 1 goes, the row stays
     assert delete_from_population(p.arrays, g_for(4), new_state(0), tracked) == 1
@@ -118,8 +137,9 @@ def test_delete_keeps_a_removed_row_removed():
 
 def test_delete_moved_row_is_tracked():
     # row 0 is the only one with a vote; the last row (2) moves into row 0
-    p = population([cl(aset=1.0, prediction=0.0), cl(aset=0.0, prediction=1.0),
-                    cl(aset=0.0, prediction=2.0)])
+    p = population(
+        [cl(aset=1.0, prediction=0.0), cl(aset=0.0, prediction=1.0), cl(aset=0.0, prediction=2.0)]
+    )
     tracked = rows(0, 1, 2)
     delete_from_population(p.arrays, g_for(2), new_state(0), tracked)
     assert tracked.tolist() == [-1, 1, 0]
@@ -145,11 +165,36 @@ def test_delete_raised_vote_removes_the_unfit_classifier():
     rng = new_state(5)
     hits = 0
     for _ in range(trials):
-        p = population([cl(fitness=1e-4, experience=50), cl(fitness=0.9999, experience=50),
-                        cl(fitness=1.0, experience=50, prediction=1.0)])
+        p = population(
+            [
+                cl(fitness=1e-4, experience=50),
+                cl(fitness=0.9999, experience=50),
+                cl(fitness=1.0, experience=50, prediction=1.0),
+            ]
+        )
         delete_from_population(p.arrays, g_for(2), rng, rows())
         hits += 1e-4 not in p.fit[: p.n_macro]
     assert hits >= trials * 0.98
+
+
+def test_delete_mean_fitness_is_per_micro_classifier():
+    # mean fitness = sum F / sum num = (0.02 + 0.98) / (1 + 9) = 0.1; row 0 (micro-fitness
+    # 0.02, experienced) is not below delta * mean = 0.01, so the votes stay as * num: 1 and 9
+    # and row 0 goes 1 time in 10. (Per macro-classifier the mean would be 0.5 and row 0's
+    # vote 1 * 0.5 / 0.02 = 25: it would go 25 times in 34.)
+    trials = 1000
+    rng = new_state(9)
+    hits = 0
+    for _ in range(trials):
+        p = population(
+            [
+                cl(fitness=0.02, experience=50, prediction=1.0),
+                cl(fitness=0.98, numerosity=9, experience=50),
+            ]
+        )
+        delete_from_population(p.arrays, g_for(9), rng, rows())
+        hits += p.n_macro == 1
+    assert abs(hits / trials - 0.1) < 0.04
 
 
 # -- insert in population -----------------------------------------------------------------------

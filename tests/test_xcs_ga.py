@@ -35,8 +35,16 @@ def population(rows, n_inputs=3, n_actions=2, capacity=32):
 
 
 def cl(**kw):
-    base = dict(action=0, prediction=0.0, error=0.0, fitness=0.01, aset=1.0, experience=0,
-                timestamp=0, numerosity=1)
+    base = dict(
+        action=0,
+        prediction=0.0,
+        error=0.0,
+        fitness=0.01,
+        aset=1.0,
+        experience=0,
+        timestamp=0,
+        numerosity=1,
+    )
     base.update(kw)
     return base
 
@@ -69,12 +77,14 @@ def test_ga_due_just_below_and_above():
 
 
 def test_run_ga_sets_time_stamps_when_it_runs():
-    p = population([
-        cl(condition="1##", timestamp=0, fitness=0.5),
-        cl(condition="10#", timestamp=2, fitness=0.5, numerosity=2),
-        cl(condition="#0#", timestamp=4, fitness=0.5),
-        cl(condition="0##", timestamp=3, fitness=0.5),  # not in [A]
-    ])
+    p = population(
+        [
+            cl(condition="1##", timestamp=0, fitness=0.5),
+            cl(condition="10#", timestamp=2, fitness=0.5, numerosity=2),
+            cl(condition="#0#", timestamp=4, fitness=0.5),
+            cl(condition="0##", timestamp=3, fitness=0.5),  # not in [A]
+        ]
+    )
     g = ga_params(XCSConfig(N=100), 2)
     x = bits("101")
     aset = idx(0, 1, 2)
@@ -91,8 +101,21 @@ def test_run_ga_sets_time_stamps_when_it_runs():
 
 def test_run_ga_children_by_hand():
     # one parent; no crossover; mu = 1 flips every allele between '#' and the input's bit
-    p = population([cl(condition="1#0", action=1, prediction=300.0, error=12.0, fitness=0.6,
-                       aset=7.5, experience=40, timestamp=0, numerosity=2)])
+    p = population(
+        [
+            cl(
+                condition="1#0",
+                action=1,
+                prediction=300.0,
+                error=12.0,
+                fitness=0.6,
+                aset=7.5,
+                experience=40,
+                timestamp=0,
+                numerosity=2,
+            )
+        ]
+    )
     g = ga_params(XCSConfig(N=100, chi=0.0, mu=1.0, mutate_action=False), 2)
     assert run_ga(p.arrays, idx(0), bits("110"), 30, g, new_state(0))
     assert p.n_macro == 2
@@ -116,10 +139,12 @@ def test_run_ga_identical_children_merge_into_parent():
 def test_run_ga_crossover_averages_parents():
     # chi = 1, mu = 0: children get the mean of the parents' p and eps, and
     # 0.1 * the mean of their micro-fitnesses
-    p = population([
-        cl(condition="1##", prediction=100.0, error=4.0, fitness=0.4, numerosity=1),
-        cl(condition="#0#", prediction=300.0, error=8.0, fitness=0.4, numerosity=2),
-    ])
+    p = population(
+        [
+            cl(condition="1##", prediction=100.0, error=4.0, fitness=0.4, numerosity=1),
+            cl(condition="#0#", prediction=300.0, error=8.0, fitness=0.4, numerosity=2),
+        ]
+    )
     g = ga_params(XCSConfig(N=100, chi=1.0, mu=0.0), 2)
     assert run_ga(p.arrays, idx(0, 1), bits("101"), 30, g, new_state(4))
     assert p.n_micro == 5
@@ -137,10 +162,12 @@ def test_run_ga_subsumption_by_parent():
     # it by niche mutation; a child more specific than the parent must be subsumed by it
     subsumed = 0
     for seed in range(20):
-        p = population([
-            cl(condition="1##", experience=30, error=0.0, fitness=1.0),
-            cl(condition="101", experience=0, error=0.0, fitness=0.0),
-        ])
+        p = population(
+            [
+                cl(condition="1##", experience=30, error=0.0, fitness=1.0),
+                cl(condition="101", experience=0, error=0.0, fitness=0.0),
+            ]
+        )
         g = ga_params(XCSConfig(N=100, chi=0.0, mu=0.5, mutate_action=False), 2)
         assert run_ga(p.arrays, idx(0, 1), bits("101"), 30, g, new_state(seed))
         assert p.n_micro == 4
@@ -176,13 +203,15 @@ def test_roulette_selects_by_fitness():
 
 
 def test_tournament_with_everyone_picks_best_micro_fitness():
-    # tau = 1: every micro-classifier enters; micro-fitness 0.6/3 = 0.2 < 0.3 = row 2
-    p = population([cl(fitness=0.1), cl(fitness=0.6, numerosity=3), cl(fitness=0.3),
-                    cl(fitness=0.9)])
+    # tau = 1: every micro-classifier enters; row 1 (micro-fitness 0.3) beats row 2, whose
+    # macro fitness 0.6 is higher but micro-fitness 0.6 / 3 = 0.2 is not; row 3 is not in [A]
+    p = population(
+        [cl(fitness=0.1), cl(fitness=0.3), cl(fitness=0.6, numerosity=3), cl(fitness=0.9)]
+    )
     rng = new_state(0)
-    assert {select_tournament(p.arrays, idx(0, 1, 2), 1.0, rng) for _ in range(20)} == {2}
+    assert {select_tournament(p.arrays, idx(0, 1, 2), 1.0, rng) for _ in range(20)} == {1}
     picks = {select_tournament(p.arrays, idx(0, 1, 2), 0.4, rng) for _ in range(200)}
-    assert picks <= {0, 1, 2} and 2 in picks
+    assert picks <= {0, 1, 2} and 1 in picks
 
 
 # -- crossover ----------------------------------------------------------------------------------
@@ -197,8 +226,11 @@ conditions = st.integers(1, 12).flatmap(
 
 
 @PROPERTY
-@given(pair=conditions, kind=st.sampled_from([X_UNIFORM, X_ONE_POINT, X_TWO_POINT]),
-       seed=st.integers(0, 2**32 - 1))
+@given(
+    pair=conditions,
+    kind=st.sampled_from([X_UNIFORM, X_ONE_POINT, X_TWO_POINT]),
+    seed=st.integers(0, 2**32 - 1),
+)
 def test_crossover_only_exchanges_alleles(pair, kind, seed):
     a0 = np.array(pair[0], dtype=np.int8)
     b0 = np.array(pair[1], dtype=np.int8)
@@ -235,11 +267,22 @@ def test_two_point_swaps_one_block(n, seed):
         assert (np.diff(on) == 1).all()
 
 
+def test_block_crossovers_reach_every_cut():
+    # one point: every point 1 .. L-1; two points x <= y drawn from 0 .. L: every block
+    # [x, y) appears, including those that touch either end and the empty one
+    n = 4
+    one = {int(np.argmax(swapped(X_ONE_POINT, n, seed))) for seed in range(200)}
+    assert one == {1, 2, 3}
+    blocks = set()
+    for seed in range(400):
+        on = np.flatnonzero(swapped(X_TWO_POINT, n, seed))
+        blocks.add((int(on[0]), int(on[-1]) + 1) if on.size else (0, 0))
+    assert blocks == {(0, 0)} | {(x, y) for x in range(n) for y in range(x + 1, n + 1)}
+
+
 def test_uniform_crossover_is_not_a_block_crossover():
     patterns = [swapped(X_UNIFORM, 12, seed) for seed in range(20)]
-    blocks = sum(
-        bool(p.any()) and bool((np.diff(np.flatnonzero(p)) == 1).all()) for p in patterns
-    )
+    blocks = sum(bool(p.any()) and bool((np.diff(np.flatnonzero(p)) == 1).all()) for p in patterns)
     assert blocks < 10
     share = np.mean(patterns)
     assert 0.35 < share < 0.65

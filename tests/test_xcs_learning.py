@@ -32,5 +32,4 @@ def test_xcs_learns_the_6_multiplexer():
     # the population has found accurate general rules: some classifier with three '#'
     # (the 6-multiplexer's optimal rules, e.g. 000###) is accurate and experienced
     rules = model.rules()
-    assert any(r.condition.count("#") == 3 and r.error < 10.0 and r.experience > 20
-               for r in rules)
+    assert any(r.condition.count("#") == 3 and r.error < 10.0 and r.experience > 20 for r in rules)

@@ -6,7 +6,14 @@ import pytest
 
 from sgxcs.config import XCSConfig
 from sgxcs.ga import ga_params
-from sgxcs.population import DONT_CARE, Population, action_set, match_set
+from sgxcs.population import (
+    DONT_CARE,
+    Population,
+    action_set,
+    insert_in_population,
+    match_set,
+    remove,
+)
 from sgxcs.random import new_state
 from sgxcs.xcs import XCS, generate_match_set, parse_condition, prediction_array
 
@@ -20,8 +27,16 @@ def population(rows, n_inputs=4, n_actions=3, capacity=32):
 
 
 def cl(**kw):
-    base = dict(action=0, prediction=0.0, error=0.0, fitness=0.01, aset=1.0, experience=0,
-                timestamp=0, numerosity=1)
+    base = dict(
+        action=0,
+        prediction=0.0,
+        error=0.0,
+        fitness=0.01,
+        aset=1.0,
+        experience=0,
+        timestamp=0,
+        numerosity=1,
+    )
     base.update(kw)
     return base
 
@@ -47,19 +62,50 @@ def cover(p, x, t=7, mna=3, n_actions=3, cover_params=COVER, N=100, seed=0):
 
 
 def test_match_set_and_action_set():
-    p = population([
-        cl(condition="1#0#", action=0),
-        cl(condition="0###", action=1),
-        cl(condition="####", action=2),
-        cl(condition="1#01", action=2),
-        cl(condition="1100", action=0),
-    ])
+    p = population(
+        [
+            cl(condition="1#0#", action=0),
+            cl(condition="0###", action=1),
+            cl(condition="####", action=2),
+            cl(condition="1#01", action=2),
+            cl(condition="1100", action=0),
+        ]
+    )
     x = bits("1001")
     mset = match_set(p.arrays, x)
     assert mset.tolist() == [0, 2, 3]
     assert action_set(p.arrays, mset, 2).tolist() == [2, 3]
     assert action_set(p.arrays, mset, 1).tolist() == []
     assert matches(p.cond, 4, bits("1100")) and not matches(p.cond, 4, bits("1101"))
+
+
+@pytest.mark.parametrize("n_inputs", [1, 63, 64, 65, 130])
+def test_match_set_agrees_with_the_conditions_at_any_length(n_inputs):
+    # conditions are matched through packed 64-bit words: check lengths around word edges,
+    # including rows moved by removals
+    rng = np.random.default_rng(n_inputs)
+    x = rng.integers(0, 2, n_inputs).astype(np.int8)
+    p = Population(n_inputs, 2, 64)
+    for k in range(60):
+        # mostly matching conditions with a few alleles changed, so both outcomes occur
+        c = np.where(rng.random(n_inputs) < 0.5, DONT_CARE, x).astype(np.int8)
+        if k % 2:
+            j = rng.integers(n_inputs)
+            c[j] = 1 - x[j]
+        p.add(c, k % 2, float(k), 0.0, 0.1)
+    for i in (5, 0, 17, 40):
+        remove(p.arrays, i)
+    expected = [i for i in range(p.n_macro) if matches(p.cond, i, x)]
+    assert match_set(p.arrays, x).tolist() == expected
+    assert 0 < len(expected) < p.n_macro
+    # identical condition and action merge, at any length
+    row = expected[0]
+    before = int(p.num[row])
+    assert (
+        insert_in_population(p.arrays, p.cond[row].copy(), int(p.act[row]), 0.0, 0.0, 0.1, 1.0, 0)
+        == row
+    )
+    assert int(p.num[row]) == before + 1
 
 
 # -- covering ---------------------------------------------------------------------------------

@@ -214,8 +214,13 @@ def test_bad_state_is_refused_by_name(model, state, match):
 
 
 def test_good_states_of_other_types_are_accepted(model):
-    for state in (GOOD, np.array(GOOD, dtype=np.float64), np.array(GOOD, dtype=bool),
-                  np.array(GOOD, dtype=np.int64), tuple(GOOD)):
+    for state in (
+        GOOD,
+        np.array(GOOD, dtype=np.float64),
+        np.array(GOOD, dtype=bool),
+        np.array(GOOD, dtype=np.int64),
+        tuple(GOOD),
+    ):
         model.learn(state, model.act(state, True), 1000.0)
     assert model.time == 5
 

@@ -60,8 +60,9 @@ def check_invariants(model):
     seed=st.integers(0, 2**32 - 1),
     multi_step=st.booleans(),
 )
-def test_random_learning_keeps_the_population_consistent(config, n_actions, steps, seed,
-                                                         multi_step):
+def test_random_learning_keeps_the_population_consistent(
+    config, n_actions, steps, seed, multi_step
+):
     model = XCS(6, n_actions, config, seed=seed)
     rng = np.random.default_rng(seed)
     payoff = rng.choice([0.0, 1000.0], size=(64, n_actions))  # a random 6-bit problem
@@ -79,9 +80,13 @@ def test_random_learning_keeps_the_population_consistent(config, n_actions, step
         model.learn(x, a, reward, next_state=nx, done=done)
         check_invariants(model)
         if rng.random() < 0.2:  # a social bootstrap now and then
-            model.learn_target(nx, int(rng.integers(n_actions)), float(rng.uniform(-10, 1000)),
-                               experience=bool(rng.random() < 0.5),
-                               ga=bool(rng.random() < 0.5))
+            model.learn_target(
+                nx,
+                int(rng.integers(n_actions)),
+                float(rng.uniform(-10, 1000)),
+                experience=bool(rng.random() < 0.5),
+                ga=bool(rng.random() < 0.5),
+            )
             check_invariants(model)
         pred = model.predict(nx)
         assert pred.support.sum() >= mna

@@ -20,8 +20,16 @@ def population(rows, n_inputs=3, n_actions=2, capacity=16):
 
 
 def cl(**kw):
-    base = dict(action=0, prediction=0.0, error=0.0, fitness=0.01, aset=1.0, experience=0,
-                timestamp=0, numerosity=1)
+    base = dict(
+        action=0,
+        prediction=0.0,
+        error=0.0,
+        fitness=0.01,
+        aset=1.0,
+        experience=0,
+        timestamp=0,
+        numerosity=1,
+    )
     base.update(kw)
     return base
 
@@ -68,10 +76,12 @@ def test_is_more_general(gen, spec, expected):
 
 
 def test_does_subsume_needs_same_action_experience_and_accuracy():
-    p = population([
-        cl(condition="1##", action=1, experience=30, error=1.0),
-        cl(condition="1##", action=1, experience=30, error=50.0),  # inaccurate
-    ])
+    p = population(
+        [
+            cl(condition="1##", action=1, experience=30, error=1.0),
+            cl(condition="1##", action=1, experience=30, error=50.0),  # inaccurate
+        ]
+    )
     spec = parse_condition("10#", 3)
     assert does_subsume(p.arrays, 0, spec, 1, THETA_SUB, EPS0)
     assert not does_subsume(p.arrays, 0, spec, 0, THETA_SUB, EPS0)  # other action
@@ -81,31 +91,33 @@ def test_does_subsume_needs_same_action_experience_and_accuracy():
 
 def test_action_set_subsumption_absorbs_into_most_general():
     # input 101, action 0. [A] = rows 0, 1, 2, 3, 5; row 4 is another action.
-    p = population([
-        cl(condition="10#", experience=30, error=1.0, numerosity=3),  # subsumer too, less general
-        cl(condition="#01", numerosity=1),  # '#' where 1## is specific: kept
-        cl(condition="1#1", numerosity=1),  # subsumed
-        cl(condition="###", experience=5, numerosity=1),  # most general, but inexperienced
-        cl(condition="10#", action=1, numerosity=2),  # not in [A]
-        cl(condition="1##", experience=30, error=1.0, numerosity=2),  # the subsumer
-    ])
+    p = population(
+        [
+            cl(condition="10#", experience=30, error=1.0, numerosity=3),  # less general
+            cl(condition="#01", numerosity=1),  # '#' where 1## is specific: kept
+            cl(condition="1#1", numerosity=1),  # subsumed
+            cl(condition="###", experience=5, numerosity=1),  # most general, but inexperienced
+            cl(condition="10#", action=1, numerosity=2),  # not in [A]
+            cl(condition="1##", experience=30, error=1.0, numerosity=2),  # the subsumer
+        ]
+    )
     aset = np.array([0, 1, 2, 3, 5], dtype=np.int64)
     removed = do_action_set_subsumption(p.arrays, aset, THETA_SUB, EPS0, new_state(0))
     assert removed == 2
     # 1## absorbs 10# (3) and 1#1 (1): 2 + 3 + 1 = 6; the micro count is unchanged (10)
-    assert contents(p) == sorted(
-        [("1##", 0, 6), ("#01", 0, 1), ("###", 0, 1), ("10#", 1, 2)]
-    )
+    assert contents(p) == sorted([("1##", 0, 6), ("#01", 0, 1), ("###", 0, 1), ("10#", 1, 2)])
     assert (p.n_macro, p.n_micro) == (4, 10)
     assert p.n_micro == int(p.num[: p.n_macro].sum())
 
 
 def test_action_set_subsumption_without_subsumer_changes_nothing():
-    p = population([
-        cl(condition="1##", experience=20, error=1.0),  # exp not > 20
-        cl(condition="10#", experience=30, error=10.0),  # error not < 10
-        cl(condition="101"),
-    ])
+    p = population(
+        [
+            cl(condition="1##", experience=20, error=1.0),  # exp not > 20
+            cl(condition="10#", experience=30, error=10.0),  # error not < 10
+            cl(condition="101"),
+        ]
+    )
     before = contents(p)
     aset = np.array([0, 1, 2], dtype=np.int64)
     assert do_action_set_subsumption(p.arrays, aset, THETA_SUB, EPS0, new_state(0)) == 0
@@ -117,11 +129,13 @@ def test_action_set_subsumption_ties_in_generality():
     # is more general than it, and the other survives; the tie is broken at random
     seen = set()
     for seed in range(16):
-        p = population([
-            cl(condition="1#1", experience=30, error=1.0),
-            cl(condition="10#", experience=30, error=1.0),
-            cl(condition="101", numerosity=4),
-        ])
+        p = population(
+            [
+                cl(condition="1#1", experience=30, error=1.0),
+                cl(condition="10#", experience=30, error=1.0),
+                cl(condition="101", numerosity=4),
+            ]
+        )
         aset = np.array([0, 1, 2], dtype=np.int64)
         assert do_action_set_subsumption(p.arrays, aset, THETA_SUB, EPS0, new_state(seed)) == 1
         c = contents(p)

@@ -26,8 +26,16 @@ def population(rows, n_inputs=3, n_actions=2):
 
 
 def cl(**kw):
-    base = dict(action=0, prediction=0.0, error=0.0, fitness=0.01, aset=1.0, experience=0,
-                timestamp=0, numerosity=1)
+    base = dict(
+        action=0,
+        prediction=0.0,
+        error=0.0,
+        fitness=0.01,
+        aset=1.0,
+        experience=0,
+        timestamp=0,
+        numerosity=1,
+    )
     base.update(kw)
     return base
 
@@ -54,11 +62,13 @@ def test_accuracy_by_hand(error, kappa):
 
 def test_update_set_mam_then_beta_new_prediction():
     # [A] = {c0, c1}; sum of numerosities = 1 + 3 = 4; target P = 50.
-    p = population([
-        cl(prediction=10.0, error=0.0, fitness=0.01, aset=1.0, experience=0, numerosity=1),
-        cl(prediction=100.0, error=20.0, fitness=0.5, aset=4.0, experience=10, numerosity=3),
-        cl(prediction=7.0, error=3.0, fitness=0.2, aset=2.0, experience=2, numerosity=1),
-    ])
+    p = population(
+        [
+            cl(prediction=10.0, error=0.0, fitness=0.01, aset=1.0, experience=0, numerosity=1),
+            cl(prediction=100.0, error=20.0, fitness=0.5, aset=4.0, experience=10, numerosity=3),
+            cl(prediction=7.0, error=3.0, fitness=0.2, aset=2.0, experience=2, numerosity=1),
+        ]
+    )
     update_set(p.arrays, idx(0, 1), 50.0, update_params(XCSConfig()), True)
     # c0: exp 0 -> 1 < 1/beta: rate 1/1.
     #     p = 10 + (50 - 10) = 50;  eps = 0 + (|50 - 50| - 0) = 0;  as = 1 + (4 - 1) = 4
@@ -79,12 +89,15 @@ def test_update_set_mam_then_beta_new_prediction():
 
 
 def test_update_set_error_with_old_prediction():
-    p = population([
-        cl(prediction=10.0, error=0.0, aset=1.0, experience=0, numerosity=1),
-        cl(prediction=100.0, error=20.0, aset=4.0, experience=10, numerosity=3),
-    ])
-    update_set(p.arrays, idx(0, 1), 50.0,
-               update_params(XCSConfig(error_update="old_prediction")), True)
+    p = population(
+        [
+            cl(prediction=10.0, error=0.0, aset=1.0, experience=0, numerosity=1),
+            cl(prediction=100.0, error=20.0, aset=4.0, experience=10, numerosity=3),
+        ]
+    )
+    update_set(
+        p.arrays, idx(0, 1), 50.0, update_params(XCSConfig(error_update="old_prediction")), True
+    )
     # eps is updated with the prediction *before* this update:
     # c0: eps = 0 + 1 (|50 - 10| - 0) = 40;  p = 50
     # c1: eps = 20 + 0.2 (|50 - 100| - 20) = 26;  p = 90
@@ -136,11 +149,13 @@ def test_update_set_other_beta():
 
 
 def test_update_fitness_two_classifiers_with_numerosity():
-    p = population([
-        cl(error=0.0, numerosity=2, fitness=0.5),  # kappa 1,   kappa num = 2
-        cl(error=10.0, numerosity=5, fitness=0.1),  # kappa 0.1, kappa num = 0.5
-        cl(error=0.0, numerosity=1, fitness=0.9),  # not in [A]
-    ])
+    p = population(
+        [
+            cl(error=0.0, numerosity=2, fitness=0.5),  # kappa 1,   kappa num = 2
+            cl(error=10.0, numerosity=5, fitness=0.1),  # kappa 0.1, kappa num = 0.5
+            cl(error=0.0, numerosity=1, fitness=0.9),  # not in [A]
+        ]
+    )
     update_fitness(p.arrays, idx(0, 1), update_params(XCSConfig()))
     # relative accuracies 2 / 2.5 = 0.8 and 0.5 / 2.5 = 0.2
     # F0 = 0.5 + 0.2 (0.8 - 0.5) = 0.56;  F1 = 0.1 + 0.2 (0.2 - 0.1) = 0.12
@@ -149,11 +164,13 @@ def test_update_fitness_two_classifiers_with_numerosity():
 
 def test_update_fitness_three_classifiers():
     # nu = 1 so kappa = 0.1 * 10 / eps above eps0: eps 20 -> 0.05, eps 40 -> 0.025
-    p = population([
-        cl(error=5.0, numerosity=1, fitness=0.5),  # kappa num = 1
-        cl(error=20.0, numerosity=4, fitness=0.5),  # 0.05 * 4 = 0.2
-        cl(error=40.0, numerosity=8, fitness=0.0),  # 0.025 * 8 = 0.2
-    ])
+    p = population(
+        [
+            cl(error=5.0, numerosity=1, fitness=0.5),  # kappa num = 1
+            cl(error=20.0, numerosity=4, fitness=0.5),  # 0.05 * 4 = 0.2
+            cl(error=40.0, numerosity=8, fitness=0.0),  # 0.025 * 8 = 0.2
+        ]
+    )
     update_fitness(p.arrays, idx(0, 1, 2), update_params(XCSConfig(nu=1.0)))
     # total 1.4: relative 5/7, 1/7, 1/7
     # F0 = 0.5 + 0.2 (5/7 - 1/2) = 38/70;  F1 = 0.5 + 0.2 (1/7 - 1/2) = 3/7;  F2 = 0.2/7 = 1/35
