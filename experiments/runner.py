@@ -4,7 +4,9 @@ to ``trials.csv`` as it is produced and the ``summary.json`` at the end.
 Files are never left half-written under their final names: rows go to ``trials.csv.partial`` and
 the file is renamed when the run completes; ``summary.json`` is written through a rename too. A
 rerun of a completed run (same config and seed) is skipped; an interrupted one starts over (runs
-are deterministic, so the result is the same).
+are deterministic, so the result is the same). The final models are saved next to them
+(``task_model.json``, ``social_model.json``, ``contingency.json``; see ``save_models``) before
+``trials.csv`` and ``summary.json`` appear, so a completed run always has them.
 """
 
 from __future__ import annotations
@@ -86,8 +88,9 @@ def run_problem(run: Run, problem: int, explore: bool, learn: bool) -> Trial:
     success = bool(terminated and info.get("success", False))
     optimal = int(success and optimal_steps is not None and steps <= optimal_steps)
     task = agent.task_model
+    signals = teacher.signals_given if teacher else 0
     return Trial(problem, "explore" if explore else "exploit", steps, total, optimal,
-                 int(task.size()), _micro(task), teacher.signals_given if teacher else 0)  # fmt: skip
+                 int(task.size()), _micro(task), signals)  # fmt: skip
 
 
 def iterate(config: dict[str, Any], seed: int, run: Run | None = None):
@@ -144,9 +147,44 @@ def execute(
             f.close()
     summary = make_summary(config, seed, trials, wall, run)
     if out is not None:
+        save_models(run, out)
         os.replace(partial, out / "trials.csv")
         write_text_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def save_models(run: Run, out: Path) -> list[Path]:
+    """Save the run's final models next to its trials: ``task_model.json``,
+    ``social_model.json`` (through the models' ``save(path)``; a model may name its file suffix
+    in ``save_suffix``; one without ``to_dict``, so not JSON, defaults to ``.bin``) and
+    ``contingency.json`` (the contingency's ``to_dict()``).
+
+    Each file is written under a temporary name and renamed, so none is ever half-written.
+    Returns the files written.
+    """
+    written: list[Path] = []
+    agent = run.agent
+    for name, model in (("task_model", agent.task_model), ("social_model", agent.social_model)):
+        if model is None or not hasattr(model, "save"):
+            continue
+        suffix = getattr(model, "save_suffix", None) or (
+            ".json" if hasattr(model, "to_dict") else ".bin"
+        )
+        path = out / f"{name}{suffix}"
+        tmp = out / f".{path.name}.{os.getpid()}.tmp"
+        try:
+            model.save(tmp)
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+        written.append(path)
+    to_dict = getattr(agent.contingency, "to_dict", None)
+    if to_dict is not None:
+        path = out / "contingency.json"
+        write_text_atomic(path, json.dumps(to_dict()) + "\n")
+        written.append(path)
+    return written
 
 
 def make_summary(config, seed, trials, wall, run: Run) -> dict[str, Any]:
@@ -161,6 +199,12 @@ def make_summary(config, seed, trials, wall, run: Run) -> dict[str, Any]:
         "problems_per_s": round(len(trials) / wall, 1) if wall > 0 else None,
         "headline": headline(config["run"]["headline"], trials, config["run"]["window"], N),
     }
+
+
+def completed(out: Path, config: dict[str, Any], seed: int) -> dict[str, Any] | None:
+    """The summary of the completed run of ``config`` and ``seed`` in ``out``, or None when
+    ``out`` holds no such run (nothing, a partial run, or one of another config or seed)."""
+    return _completed(Path(out), config, seed)
 
 
 def _completed(out: Path, config: dict[str, Any], seed: int) -> dict[str, Any] | None:

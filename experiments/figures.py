@@ -1,0 +1,188 @@
+"""The paper's figures, drawn from saved runs (PNG, matplotlib's Agg canvas, no display needed).
+
+- Figure 2 (``fig2_convergence.png``): problems to convergence per model, one box and one dot per
+  run, runs that never converged drawn at ``problems + 1``, with the pairwise Mann-Whitney marks
+  (``*`` p < 0.05, ``**`` p < 0.01, ``***`` p < 0.001, ``n.s.`` otherwise).
+- Figures 3-5 (``fig3_steps.png``, ``fig4_reward.png``, ``fig5_population.png``): steps,
+  accumulated reward and the Task Model's macro-classifiers per test problem; each run smoothed
+  by a trailing moving average over ``smooth`` test problems, then the median over runs (line) and
+  the min-max band. Panels (a), (b), ... compare the first model with each other one, as the
+  paper's (a) XCS vs. SGXCS, (b) XCS vs. RBXCS; for another list of three models or more, a last
+  panel draws every model on one set of axes.
+
+Every PNG is written to a temporary name and renamed.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from . import stats
+from .results import PAPER_MODELS, Model, RunData
+
+FIG2 = "fig2_convergence.png"
+CURVES = {
+    "steps": ("fig3_steps.png", "Number of steps", "steps per test problem"),
+    "reward": ("fig4_reward.png", "Accumulated reward", "reward per test problem"),
+    "macro": ("fig5_population.png", "Population size", "macro-classifiers (Task Model)"),
+}
+FIGURES = (FIG2,) + tuple(v[0] for v in CURVES.values())
+DPI = 110
+
+
+def save_png(fig: Figure, path: Path) -> None:
+    """Write ``fig`` to ``path`` through a temporary file and a rename."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        FigureCanvasAgg(fig)
+        fig.savefig(tmp, format="png", dpi=DPI)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def colours(models: Sequence[Model]) -> dict[str, str]:
+    return {m.key: f"C{i % 10}" for i, m in enumerate(models)}
+
+
+def panels(models: Sequence[Model]) -> list[tuple[str, list[Model]]]:
+    """(title, models) of each panel of Figures 3-5."""
+    if len(models) == 1:
+        return [(models[0].label, list(models))]
+    first = models[0]
+    out = [
+        (f"({chr(ord('a') + i)}) {first.label} vs. {m.label}", [first, m])
+        for i, m in enumerate(models[1:])
+    ]
+    if len(models) > 2 and tuple(m.key for m in models) != PAPER_MODELS:
+        out.append((f"({chr(ord('a') + len(out))}) all models", list(models)))
+    return out
+
+
+def curve_band(runs: Sequence[RunData], metric: str, smooth: int):
+    """x (problem numbers of the test problems) and the median / min / max band of the
+    smoothed ``metric`` over runs; None when there are no runs."""
+    series = [getattr(r, metric) for r in runs if getattr(r, metric).size]
+    if not series:
+        return None
+    n = min(s.size for s in series)
+    smoothed = [stats.moving_average(s[:n], smooth) for s in series]
+    x = next(r.problem for r in runs if r.problem.size)[:n]
+    return x, stats.band(smoothed)
+
+
+def draw_curves(
+    path: Path,
+    models: Sequence[Model],
+    runs: dict[str, list[RunData]],
+    metric: str,
+    smooth: int,
+) -> None:
+    _, title, ylabel = CURVES[metric]
+    layout = panels(models)
+    ncols = min(len(layout), 3)
+    nrows = -(-len(layout) // ncols)
+    fig = Figure(figsize=(5.6 * ncols, 4.0 * nrows), layout="constrained")
+    col = colours(models)
+    bands = {m.key: curve_band(runs.get(m.key, []), metric, smooth) for m in models}
+    for i, (panel_title, members) in enumerate(layout):
+        ax = fig.add_subplot(nrows, ncols, i + 1)
+        drawn = 0
+        for m in members:
+            b = bands[m.key]
+            if b is None:
+                continue
+            drawn += 1
+            x, band = b
+            n = len(runs[m.key])
+            ax.fill_between(x, band["min"], band["max"], color=col[m.key], alpha=0.18, lw=0)
+            ax.plot(x, band["median"], color=col[m.key], lw=1.4, label=f"{m.label} ({n} runs)")
+        ax.set_title(panel_title)
+        ax.set_xlabel("problem (learning and test problems)")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        if drawn:
+            ax.legend(fontsize=8, loc="best")
+        else:
+            ax.text(0.5, 0.5, "no completed run yet", ha="center", transform=ax.transAxes)
+    fig.suptitle(
+        f"{title}: median and min-max over runs, moving average over {smooth} test problems"
+    )
+    save_png(fig, path)
+
+
+def draw_convergence(path: Path, models: Sequence[Model], summary: dict[str, Any]) -> None:
+    problems = summary["problems"]
+    horizon = summary["never_converged_counts_as"]
+    fig = Figure(figsize=(max(4.5, 1.6 * len(models) + 2), 4.8), layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    col = colours(models)
+    data, positions = [], []
+    for i, m in enumerate(models):
+        values = summary["models"][m.key]["problems_to_convergence"]
+        if not values:
+            continue
+        v = np.array(stats.horizon_values(values, problems), dtype=float)
+        data.append(v)
+        positions.append(i)
+        jitter = np.linspace(-0.12, 0.12, len(v)) if len(v) > 1 else np.zeros(1)
+        never = np.array([x is None for x in values])
+        ax.scatter(i + jitter[~never], v[~never], s=16, color=col[m.key], zorder=3)
+        if never.any():
+            ax.scatter(i + jitter[never], v[never], s=22, facecolors="none",
+                       edgecolors=col[m.key], zorder=3)  # fmt: skip
+    if data:
+        ax.boxplot(data, positions=positions, widths=0.45, showfliers=False,
+                   medianprops={"color": "black"})  # fmt: skip
+    ax.axhline(horizon, color="grey", ls="--", lw=0.8)
+    ax.text(-0.55, horizon, f"never converged: drawn at {horizon}", fontsize=7, ha="left",
+            va="bottom", color="grey")  # fmt: skip
+    # significance brackets, stacked above the horizon
+    index = {m.key: i for i, m in enumerate(models)}
+    step = 0.07 * horizon
+    level = horizon * 1.06
+    for t in sorted(summary["tests"], key=lambda t: abs(index[t["a"]] - index[t["b"]])):
+        a, b = index[t["a"]], index[t["b"]]
+        ax.plot([a, a, b, b], [level, level + step / 3, level + step / 3, level], color="black",
+                lw=0.8)  # fmt: skip
+        p = "n/a" if t["p"] is None else f"{t['p']:.2g}"
+        ax.text((a + b) / 2, level + step / 3, f"{t['mark']} (p={p})", ha="center",
+                va="bottom", fontsize=8)  # fmt: skip
+        level += step
+    ax.set_xticks(range(len(models)), [m.label for m in models])
+    ax.set_xlim(-0.6, len(models) - 0.4)
+    ax.set_ylim(0, level + step * 0.3)
+    ax.set_ylabel("problems to convergence")
+    ax.set_title(
+        f"Problems to convergence ({summary['runs']} runs; window {summary['window']})\n"
+        "Mann-Whitney U: * p<0.05, ** p<0.01, *** p<0.001",
+        fontsize=10,
+    )
+    ax.grid(axis="y", alpha=0.3)
+    save_png(fig, path)
+
+
+def draw_all(
+    root: Path,
+    models: Sequence[Model],
+    runs: dict[str, list[RunData]],
+    summary: dict[str, Any],
+    smooth: int,
+) -> list[Path]:
+    """Figures 2-5 into ``root``; returns their paths."""
+    root = Path(root)
+    draw_convergence(root / FIG2, models, summary)
+    out = [root / FIG2]
+    for metric, (name, _, _) in CURVES.items():
+        draw_curves(root / name, models, runs, metric, smooth)
+        out.append(root / name)
+    return out

@@ -1,0 +1,295 @@
+"""A reproduction's folder: the models it compares, where each run lies, and the aggregate
+``summary.json`` computed from the saved runs.
+
+Layout of ``DIR``::
+
+    reproduction.json            the manifest: models (resolved configs), seeds, problems,
+                                 convergence window, smoothing window (written first)
+    configs/<model>.toml         each model's resolved config (reusable with `sgxcs run`)
+    runs/<model>/seed<k>/        run k of a model, seed k: trials.csv, summary.json,
+                                 task_model.json, social_model.json, contingency.json
+    summary.json                 convergence per model and run, pairwise tests, curve figures
+    timing.json                  wall time of the last `sgxcs reproduce` into DIR
+    fig2_convergence.png  fig3_steps.png  fig4_reward.png  fig5_population.png
+    table2.txt  report.md
+
+A model is the name of a bundled config (``buttons_xcs``; aliases ``xcs``, ``sgxcs``,
+``rbxcs``) or a path to a TOML config, optionally followed by overrides of its own:
+``sgxcs:agent.bootstrap_experience=false,task.N=1000``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sgxcs.xcs import write_text_atomic
+
+from . import config as cfg
+from . import stats
+from .metrics import convergence_problem
+from .runner import completed, read_trials
+
+MANIFEST = "reproduction.json"
+FORMAT = "sgxcs.reproduction"
+FORMAT_VERSION = 1
+
+ALIASES = {"xcs": "buttons_xcs", "sgxcs": "buttons_sgxcs", "rbxcs": "buttons_rbxcs"}
+PAPER_MODELS = ("buttons_xcs", "buttons_sgxcs", "buttons_rbxcs")
+LABELS = {"buttons_xcs": "XCS", "buttons_sgxcs": "SGXCS", "buttons_rbxcs": "RBXCS"}
+_OVERRIDE_SPLIT = re.compile(r",(?=[A-Za-z_][\w-]*\.[A-Za-z_][\w-]*=)")
+_UNSAFE = re.compile(r"[^A-Za-z0-9._=+,-]")
+
+
+@dataclass(frozen=True)
+class Model:
+    """One model of a reproduction: its folder name, its label in figures, the text it was given
+    as, and its resolved config."""
+
+    key: str
+    label: str
+    spec: str
+    config: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"key": self.key, "label": self.label, "spec": self.spec, "config": self.config}
+
+
+def split_spec(spec: str) -> tuple[str, list[str]]:
+    """``NAME_OR_PATH[:section.key=value,...]`` -> (name or path, overrides)."""
+    if ":" in spec:
+        head, tail = spec.split(":", 1)
+        if "=" in tail and not Path(spec).exists():
+            return head, [s for s in _OVERRIDE_SPLIT.split(tail) if s]
+    return spec, []
+
+
+def resolve_models(
+    specs: list[str], problems: int, window: int, overrides: list[str] | None = None
+) -> list[Model]:
+    """The models named by ``specs``, each with ``run.problems``, ``run.window``, then the common
+    ``overrides`` (only on sections the model's config has: ``agent.*`` does not touch XCS, which
+    has no social machinery), then its own overrides (always applied)."""
+    models: list[Model] = []
+    for spec in specs:
+        name, own = split_spec(spec)
+        name = ALIASES.get(name, name)
+        path = cfg.resolve_path(name)
+        base = cfg.load(path)
+        common = [o for o in overrides or [] if _section(o) in base]
+        config = cfg.load(path, [f"run.problems={problems}", f"run.window={window}"] + common + own)
+        for key, wanted in (("problems", problems), ("window", window)):
+            if config["run"][key] != wanted:
+                raise ValueError(
+                    f"model {spec!r}: run.{key} is set for every model by --{key}, not --set"
+                )
+        stem = base["run"]["name"]
+        key = config["run"]["name"]
+        label = LABELS.get(stem, stem)
+        if own and not any(o.strip().startswith("run.name=") for o in own):
+            key = _UNSAFE.sub("_", f"{stem}+{','.join(own)}")
+            label = f"{label} ({', '.join(own)})"
+            config["run"]["name"] = key
+        if not key or key.startswith(".") or "/" in key or "\0" in key:
+            raise ValueError(f"model {spec!r}: run.name {key!r} cannot name a folder")
+        if any(m.key == key for m in models):
+            raise ValueError(f"model {spec!r} is listed twice (as {key!r})")
+        models.append(Model(key, label, spec, config))
+    if not models:
+        raise ValueError("no models to run")
+    return models
+
+
+def _section(override: str) -> str:
+    return override.split("=", 1)[0].split(".", 1)[0].strip()
+
+
+def run_dir(root: Path, key: str, seed: int) -> Path:
+    """Where run ``seed`` of model ``key`` lies (run k uses seed k)."""
+    return Path(root) / "runs" / key / f"seed{seed}"
+
+
+# -- the manifest -----------------------------------------------------------------------------
+
+
+def make_manifest(
+    models: list[Model], runs: int, problems: int, window: int, smooth: int, overrides: list[str]
+) -> dict[str, Any]:
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "models": [m.to_dict() for m in models],
+        "seeds": list(range(runs)),
+        "problems": problems,
+        "window": window,
+        "smooth": smooth,
+        "overrides": list(overrides),
+    }
+
+
+def write_manifest(root: Path, manifest: dict[str, Any]) -> None:
+    root = Path(root)
+    write_text_atomic(root / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+    for m in manifest["models"]:
+        try:
+            text = to_toml(m["config"])
+        except ValueError:
+            continue  # a value TOML cannot hold here: the manifest still has the config
+        write_text_atomic(root / "configs" / f"{m['key']}.toml", text)
+
+
+def read_manifest(root: Path) -> dict[str, Any]:
+    path = Path(root) / MANIFEST
+    try:
+        manifest = json.loads(path.read_text())
+    except FileNotFoundError as e:
+        raise FileNotFoundError(f"{root}: no {MANIFEST}; is it a `sgxcs reproduce` folder?") from e
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e})") from e
+    if manifest.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a reproduction manifest (format {FORMAT!r})")
+    return manifest
+
+
+def models_of(manifest: dict[str, Any]) -> list[Model]:
+    return [Model(m["key"], m["label"], m["spec"], m["config"]) for m in manifest["models"]]
+
+
+def to_toml(config: dict[str, Any]) -> str:
+    """A config of flat tables of scalars (and lists of scalars) as TOML text."""
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, int | float):
+            return repr(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise ValueError(f"cannot write {v!r} as TOML")
+
+    lines = []
+    for section, table in config.items():
+        lines.append(f"[{section}]")
+        lines.extend(f"{k} = {value(v)}" for k, v in table.items())
+        lines.append("")
+    return "\n".join(lines)
+
+
+# -- loading runs -----------------------------------------------------------------------------
+
+
+@dataclass
+class RunData:
+    """The exploit (test) problems of one completed run."""
+
+    key: str
+    seed: int
+    path: Path
+    problem: np.ndarray  # 1-based problem number of each test problem
+    steps: np.ndarray
+    reward: np.ndarray
+    macro: np.ndarray
+    signals: np.ndarray  # teacher signals given so far (learning problems only)
+    convergence: int | None
+
+
+def load_run(path: Path, key: str, seed: int, window: int) -> RunData:
+    trials = read_trials(Path(path) / "trials.csv")
+    test = [t for t in trials if t["mode"] == "exploit"]
+
+    def col(name: str) -> np.ndarray:
+        return np.array([float(t.get(name, 0)) for t in test])
+
+    return RunData(
+        key=key,
+        seed=seed,
+        path=Path(path),
+        problem=col("problem") + 1,
+        steps=col("steps"),
+        reward=col("reward"),
+        macro=col("macro"),
+        signals=col("signals"),
+        convergence=convergence_problem(trials, window),
+    )
+
+
+def load_runs(root: Path, manifest: dict[str, Any], window: int) -> dict[str, list[RunData]]:
+    """Every completed run of every model, in seed order (missing or partial runs are left out)."""
+    out: dict[str, list[RunData]] = {}
+    for m in models_of(manifest):
+        out[m.key] = []
+        for seed in manifest["seeds"]:
+            d = run_dir(root, m.key, seed)
+            if completed(d, m.config, seed) is not None:
+                out[m.key].append(load_run(d, m.key, seed, window))
+    return out
+
+
+# -- the aggregate summary --------------------------------------------------------------------
+
+
+def curve_figures(runs: list[RunData], smooth: int) -> dict[str, Any]:
+    """Per model, medians over runs of: the mean over all test problems, and the last smoothed
+    value (the mean of the last ``smooth`` test problems), of steps, reward and population."""
+    out: dict[str, Any] = {}
+    for name in ("steps", "reward", "macro"):
+        series = [getattr(r, name) for r in runs if getattr(r, name).size]
+        if not series:
+            continue
+        out[f"{name}_mean_over_test"] = float(np.median([s.mean() for s in series]))
+        out[f"{name}_final"] = float(
+            np.median([stats.moving_average(s, smooth)[-1] for s in series])
+        )
+    signals = [r.signals[-1] for r in runs if r.signals.size]
+    if signals:
+        out["signals_total"] = float(np.median(signals))
+    return out
+
+
+def summarize(
+    manifest: dict[str, Any],
+    runs: dict[str, list[RunData]],
+    window: int,
+    smooth: int,
+    table2: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The reproduction's ``summary.json`` (deterministic: no times, no paths)."""
+    problems = manifest["problems"]
+    models: dict[str, Any] = {}
+    for m in models_of(manifest):
+        rs = runs.get(m.key, [])
+        values = [r.convergence for r in rs]
+        done = {r.seed for r in rs}
+        models[m.key] = {
+            "label": m.label,
+            "spec": m.spec,
+            "seeds": [r.seed for r in rs],
+            "missing_seeds": [s for s in manifest["seeds"] if s not in done],
+            "problems_to_convergence": values,
+            **stats.convergence_stats(values),
+            "curves": curve_figures(rs, smooth),
+        }
+    convergence = {k: v["problems_to_convergence"] for k, v in models.items()}
+    return {
+        "format": "sgxcs.reproduction.summary",
+        "format_version": FORMAT_VERSION,
+        "problems": problems,
+        "runs": len(manifest["seeds"]),
+        "window": window,
+        "smooth": smooth,
+        "convergence": (
+            f"the first problem (1-based, counting learning and test problems) at which the last "
+            f"{window} test problems were all optimal (the target pressed in the fewest steps)"
+        ),
+        "never_converged_counts_as": problems + 1,
+        "models": models,
+        "tests": stats.pairwise_tests(convergence, problems),
+        "table2": table2,
+    }

@@ -1,0 +1,143 @@
+"""Statistics of a reproduction: problems to convergence over runs, pairwise Mann-Whitney U tests
+with the Vargha-Delaney A12 effect size, and the smoothed median / min-max curves of Figures 3-5.
+
+Conventions (also stated in every report):
+
+- A run that never converged has a convergence value of ``None``. For the tests (and Figure 2's
+  boxes) it counts as converging at ``problems + 1``: later than any run that converged, tied
+  with every other run that never did.
+- Median, min and max of the convergence values are order statistics over *all* runs, with a
+  run that never converged ranked after every run that did. Where such a statistic falls on a
+  run that never converged it is ``None`` (unknown, beyond the horizon): ``max`` as soon as one
+  run did not converge, ``median`` when half the runs or more did not (for an even number of
+  runs, the median is the mean of the two middle values), ``min`` when none converged.
+- ``A12(a, b) = P(X_a > X_b) + 0.5 P(X_a = X_b)`` over all pairs of runs: the probability that a
+  run of ``a`` needs *more* problems than a run of ``b``. Below 0.5, ``a`` converges faster.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+#: Vargha & Delaney (2000): |A12 - 0.5| thresholds of a small, medium and large effect.
+A12_THRESHOLDS = ((0.21, "large"), (0.14, "medium"), (0.06, "small"))
+
+
+def horizon_values(values: Sequence[int | None], problems: int) -> list[int]:
+    """Convergence values with every run that never converged counted as ``problems + 1``."""
+    return [problems + 1 if v is None else int(v) for v in values]
+
+
+def convergence_stats(values: Sequence[int | None]) -> dict[str, Any]:
+    """Runs, converged runs, median, min and max of problems to convergence (see the module
+    doc for runs that never converged)."""
+    ranked = np.array([math.inf if v is None else float(v) for v in values])
+
+    def known(x: float) -> int | float | None:
+        if not math.isfinite(x):
+            return None
+        return int(x) if float(x).is_integer() else float(x)
+
+    n = len(ranked)
+    return {
+        "runs": n,
+        "converged": int(np.isfinite(ranked).sum()),
+        "median": known(float(np.median(ranked))) if n else None,
+        "min": known(float(ranked.min())) if n else None,
+        "max": known(float(ranked.max())) if n else None,
+    }
+
+
+def a12(x: Sequence[float], y: Sequence[float]) -> float:
+    """Vargha-Delaney A12: P(X > Y) + 0.5 P(X = Y) over all pairs (x_i, y_j)."""
+    xa = np.asarray(x, dtype=float)[:, None]
+    ya = np.asarray(y, dtype=float)[None, :]
+    if xa.size == 0 or ya.size == 0:
+        raise ValueError("A12 needs at least one value on each side")
+    return float(((xa > ya).sum() + 0.5 * (xa == ya).sum()) / (xa.size * ya.size))
+
+
+def a12_magnitude(a: float) -> str:
+    """``negligible``, ``small``, ``medium`` or ``large`` (Vargha & Delaney's thresholds)."""
+    d = abs(a - 0.5)
+    for threshold, name in A12_THRESHOLDS:
+        if d >= threshold:
+            return name
+    return "negligible"
+
+
+def significance_mark(p: float | None) -> str:
+    """Figure 2's marks: ``***`` p < 0.001, ``**`` p < 0.01, ``*`` p < 0.05, else ``n.s.``."""
+    if p is None or not math.isfinite(p):
+        return "n.s."
+    if p < 0.001:
+        return "***"
+    if p < 0.01:
+        return "**"
+    if p < 0.05:
+        return "*"
+    return "n.s."
+
+
+def mann_whitney(x: Sequence[float], y: Sequence[float]) -> dict[str, Any]:
+    """Two-sided Mann-Whitney U test of ``x`` against ``y`` (``scipy.stats.mannwhitneyu``,
+    method ``auto``: exact for small samples without ties, else the normal approximation with
+    tie and continuity corrections). ``U`` is the statistic of ``x``."""
+    from scipy.stats import mannwhitneyu
+
+    result = mannwhitneyu(x, y, alternative="two-sided", method="auto")
+    p = float(result.pvalue)
+    return {"U": float(result.statistic), "p": p if math.isfinite(p) else None}
+
+
+def pairwise_tests(
+    convergence: dict[str, Sequence[int | None]], problems: int
+) -> list[dict[str, Any]]:
+    """For each pair of models (in the given order), U, p, A12 and Figure 2's mark, on the
+    convergence values with runs that never converged counted as ``problems + 1``."""
+    keys = [k for k, v in convergence.items() if len(v) > 0]
+    tests = []
+    for i, a in enumerate(keys):
+        for b in keys[i + 1 :]:
+            x = horizon_values(convergence[a], problems)
+            y = horizon_values(convergence[b], problems)
+            mw = mann_whitney(x, y)
+            effect = a12(x, y)
+            tests.append(
+                {
+                    "a": a,
+                    "b": b,
+                    "n_a": len(x),
+                    "n_b": len(y),
+                    "U": mw["U"],
+                    "p": mw["p"],
+                    "mark": significance_mark(mw["p"]),
+                    "a12": effect,
+                    "a12_magnitude": a12_magnitude(effect),
+                }
+            )
+    return tests
+
+
+def moving_average(x: Sequence[float], window: int) -> np.ndarray:
+    """Trailing moving average: point ``i`` is the mean of the last ``window`` values up to and
+    including ``i`` (of all ``i + 1`` values while fewer than ``window`` exist)."""
+    if window < 1:
+        raise ValueError(f"window={window}: expected a positive number")
+    a = np.asarray(x, dtype=float)
+    c = np.concatenate(([0.0], np.cumsum(a)))
+    i = np.arange(1, a.size + 1)
+    lo = np.maximum(i - window, 0)
+    return (c[i] - c[lo]) / (i - lo)
+
+
+def band(curves: Sequence[Sequence[float]]) -> dict[str, np.ndarray]:
+    """Median, min and max over runs (rows) at each point (column)."""
+    m = np.asarray(curves, dtype=float)
+    if m.ndim != 2 or m.shape[0] == 0:
+        raise ValueError(f"expected one curve per run (a 2-d array); got shape {m.shape}")
+    return {"median": np.median(m, axis=0), "min": m.min(axis=0), "max": m.max(axis=0)}
