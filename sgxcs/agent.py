@@ -137,15 +137,14 @@ class SociallyGuidedAgent:
             if self.config.bootstrap_prediction == "confident"
             else social_pred.system
         )
-        for a in range(self.n_actions):  # line 9
-            if social_pred.support[a]:
-                self.task_model.learn_target(  # lines 10-11
-                    task_state,
-                    a,
-                    float(values[a]),
-                    experience=self.config.bootstrap_experience,
-                    ga=self.config.bootstrap_ga,
-                )
+        options = {"experience": self.config.bootstrap_experience, "ga": self.config.bootstrap_ga}
+        batch = getattr(self.task_model, "learn_targets", None)
+        if batch is not None:  # the same updates as the loop below, in one call
+            batch(task_state, values, social_pred.support, **options)
+        else:
+            for a in range(self.n_actions):  # line 9
+                if social_pred.support[a]:  # lines 10-11
+                    self.task_model.learn_target(task_state, a, float(values[a]), **options)
         self.bootstraps += 1
 
     def feedback(

@@ -70,8 +70,22 @@ class Model(Protocol):
         """Learn from one environment transition (TD target ``reward + gamma * max Q(next)``)."""
         ...
 
-    def learn_target(self, state: np.ndarray, action: int, target: float) -> None:
-        """Move the estimate of (state, action) toward ``target`` (Algorithm 1, line 11)."""
+    def learn_target(
+        self,
+        state: np.ndarray,
+        action: int,
+        target: float,
+        *,
+        experience: bool = True,
+        ga: bool = False,
+    ) -> None:
+        """Move the estimate of (state, action) toward ``target`` (Algorithm 1, line 11).
+
+        ``experience``: the update counts as experience; ``ga``: it may trigger the model's
+        structural learning (XCS: the GA). Models for which these mean nothing ignore them.
+        A model may also offer ``learn_targets(state, targets, mask, *, experience, ga)``, the
+        same updates for every action with ``mask[a]`` in one call; the agent uses it if present.
+        """
         ...
 
     def size(self) -> int:

@@ -122,6 +122,17 @@ def reinforce(P, x, action, target, t, u, g, rng, experience, do_as_sub, do_ga):
 
 
 @njit(cache=True)
+def reinforce_each(P, x, targets, mask, t, mna, n_actions, cover, u, g, rng, experience, do_as_sub,
+                   do_ga):  # fmt: skip
+    """For every action a with ``mask[a]``, in order: cover x, then ``reinforce`` [A](x, a)
+    toward ``targets[a]`` (one call for the whole social bootstrap of Algorithm 1, lines 9-11)."""
+    for a in range(n_actions):
+        if mask[a]:
+            generate_match_set(P, x, t, mna, n_actions, cover, g, rng)
+            reinforce(P, x, a, targets[a], t, u, g, rng, experience, do_as_sub, do_ga)
+
+
+@njit(cache=True)
 def select_action(P, x, t, mna, n_actions, cover, g, rng, explore):
     """Form [M] (covering) and the prediction array, then choose: a uniformly random supported
     action when exploring, else one of highest system prediction (ties broken at random)."""
@@ -310,6 +321,32 @@ class XCS:
             self.config.do_action_set_subsumption and experience, ga,
         )  # fmt: skip
 
+    def learn_targets(
+        self,
+        state: Any,
+        targets: np.ndarray,
+        mask: np.ndarray,
+        *,
+        experience: bool = True,
+        ga: bool = False,
+    ) -> None:
+        """``learn_target(state, a, targets[a])`` for every action with ``mask[a]``, in action
+        order, in one compiled call (exactly the same result as the loop)."""
+        x = self._state(state)
+        t = np.asarray(targets, dtype=np.float64)
+        m = np.asarray(mask, dtype=np.bool_)
+        if t.shape != (self.n_actions,) or m.shape != (self.n_actions,):
+            raise ValueError(
+                f"targets {t.shape} / mask {m.shape}: expected shape ({self.n_actions},) each"
+            )
+        if not np.isfinite(t[m]).all():
+            raise ValueError(f"targets {t.tolist()} are not finite where mask is set")
+        reinforce_each(
+            self.population.arrays, x, t, m, self.time, self._mna, self.n_actions, self._cover,
+            self._u, self._g, self.rng, experience,
+            self.config.do_action_set_subsumption and experience, ga,
+        )  # fmt: skip
+
     def size(self) -> int:
         """Number of macro-classifiers."""
         return self.population.n_macro
@@ -468,6 +505,9 @@ def write_text_atomic(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode of a new file
         with os.fdopen(fd, "w") as f:
             f.write(text)
             f.flush()

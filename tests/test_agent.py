@@ -56,7 +56,11 @@ SIG = np.array([1, 0, 1], dtype=np.int8)
 
 def agent(**cfg_kw):
     task, social = Recorder(), Recorder()
-    return SociallyGuidedAgent(task, social, CountContingency(), AgentConfig(**cfg_kw)), task, social
+    return (
+        SociallyGuidedAgent(task, social, CountContingency(), AgentConfig(**cfg_kw)),
+        task,
+        social,
+    )
 
 
 def test_lines_2_4_signal_updates_contingency_only_when_given_and_learning():
@@ -192,6 +196,22 @@ def test_xcs_learn_target_moves_the_action_set_toward_the_target():
     assert p.confident[0] == pytest.approx(500.0)
     assert p.system[1] == pytest.approx(0.0)
     assert x.time == 0  # a bootstrap is not a time step
+
+
+def test_xcs_learn_targets_equals_the_loop_of_learn_target():
+    rng = np.random.default_rng(0)
+    states = rng.integers(0, 2, (200, 6)).astype(np.int8)
+    for ga in (False, True):
+        one = XCS(6, 3, XCSConfig(N=60), seed=5)
+        many = XCS(6, 3, XCSConfig(N=60), seed=5)
+        for k, s in enumerate(states):
+            targets = np.array([k % 7 * 100.0, -50.0, 1000.0])
+            mask = np.array([True, k % 2 == 0, True])
+            for a in range(3):
+                if mask[a]:
+                    one.learn_target(s, a, targets[a], ga=ga)
+            many.learn_targets(s, targets, mask, ga=ga)
+        assert one.to_dict() == many.to_dict()
 
 
 def _trials(name, sets, seed=3):

@@ -1,0 +1,264 @@
+"""Tabular Q-learning behind the ``sgxcs.protocols.Model`` interface: the baseline a user would
+try first on a task as small as the button task (25 reachable task states, 6 actions).
+
+One row of Q-values per distinct state (a bit vector, used as a key), created on the first update
+of that state; a state without a row is valued ``q_init`` for every action. Updates are
+``Q(s, a) += alpha * (target - Q(s, a))`` with target ``r`` at the end of a problem, else
+``r + gamma * max_a' Q(s', a')`` (``learn``), or the given target (``learn_target``, the social
+bootstrap of Algorithm 1; ``experience`` and ``ga`` are accepted and ignored).
+
+``predict`` gives the row as both the system and the confident prediction (one estimate per
+action, nothing to choose between) and supports every action (the table values every action of
+every state, ``q_init`` until learned). ``act`` explores as XCS does (a uniformly random action
+with probability ``epsilon``, 1.0 by default) and is greedy otherwise, ties broken at random.
+``size()`` is the number of table entries (rows x actions). numpy only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .protocols import Prediction
+
+FORMAT = "sgxcs.qtable"
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class QTableParams:
+    """Tabular Q-learning parameters (the defaults follow Table 1: beta 0.2, gamma 0.7)."""
+
+    alpha: float = 0.2  # learning rate
+    gamma: float = 0.7  # discount
+    q_init: float = 0.0  # value of an action never updated
+    epsilon: float = 1.0  # explore steps: probability of a uniformly random action
+
+    def __post_init__(self) -> None:
+        for key, low, high in (("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0), ("epsilon", 0.0, 1.0)):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not low <= v <= high:
+                raise ValueError(f"{key}={v!r}: expected a number in [{low}, {high}]")
+        if self.alpha == 0:
+            raise ValueError("alpha=0: expected a learning rate in (0, 1]")
+        v = self.q_init
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"q_init={v!r}: expected a finite number")
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> QTableParams:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(
+                f"unknown Q-table parameter(s) {unknown}; expected some of {sorted(known)}"
+            )
+        return cls(**dict(values))
+
+
+class QTable:
+    """A Q-table over ``n_inputs``-bit states and ``n_actions`` actions."""
+
+    def __init__(
+        self,
+        n_inputs: int,
+        n_actions: int,
+        params: QTableParams | None = None,
+        seed: int | None = None,
+    ):
+        for key, v in (("n_inputs", n_inputs), ("n_actions", n_actions)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"{key}={v!r}: expected a positive integer")
+        self.n_inputs = int(n_inputs)
+        self.n_actions = int(n_actions)
+        self.params = params if params is not None else QTableParams()
+        self.rng = np.random.default_rng(seed)
+        self._rows: dict[bytes, int] = {}
+        self._q = np.empty((16, self.n_actions))
+        self.updates = 0
+
+    # -- inputs -----------------------------------------------------------------------------
+    def _key(self, state: Any) -> bytes:
+        x = np.asarray(state)
+        if x.shape != (self.n_inputs,):
+            raise ValueError(
+                f"state of shape {x.shape}; expected a bit vector of shape ({self.n_inputs},)"
+            )
+        if x.dtype != np.int8:
+            if x.dtype.kind not in "biuf":
+                raise ValueError(f"state {state!r} of dtype {x.dtype}; expected bits 0/1")
+            x8 = x.astype(np.int8)
+            if not np.array_equal(x8, x):
+                raise ValueError(f"state {x.tolist()} is not made of bits 0/1")
+            x = x8
+        if not ((x == 0) | (x == 1)).all():
+            raise ValueError(f"state {x.tolist()} has values other than 0 and 1")
+        return x.tobytes()
+
+    def _action(self, action: Any) -> int:
+        a = int(action)
+        if a != action or not 0 <= a < self.n_actions:
+            raise ValueError(f"action {action!r} out of range; expected 0..{self.n_actions - 1}")
+        return a
+
+    def _values(self, key: bytes) -> np.ndarray:
+        i = self._rows.get(key)
+        if i is None:
+            return np.full(self.n_actions, float(self.params.q_init))
+        return self._q[i].copy()
+
+    def _row(self, key: bytes) -> int:
+        i = self._rows.get(key)
+        if i is None:
+            i = len(self._rows)
+            if i == self._q.shape[0]:
+                self._q = np.concatenate([self._q, np.empty_like(self._q)])
+            self._q[i] = self.params.q_init
+            self._rows[key] = i
+        return i
+
+    # -- the Model protocol -----------------------------------------------------------------
+    def predict(self, state: Any) -> Prediction:
+        values = self._values(self._key(state))
+        return Prediction(values, values.copy(), np.ones(self.n_actions, dtype=bool))
+
+    def act(self, state: Any, explore: bool) -> int:
+        values = self._values(self._key(state))
+        if explore and (self.params.epsilon >= 1.0 or self.rng.random() < self.params.epsilon):
+            return int(self.rng.integers(self.n_actions))
+        best = np.flatnonzero(values == values.max())
+        return int(best[0] if best.size == 1 else self.rng.choice(best))
+
+    def _update(self, key: bytes, action: int, target: float) -> None:
+        i = self._row(key)
+        self._q[i, action] += self.params.alpha * (target - self._q[i, action])
+        self.updates += 1
+
+    def learn(
+        self,
+        state: Any,
+        action: int,
+        reward: float,
+        next_state: Any = None,
+        done: bool = True,
+    ) -> None:
+        key, a, r = self._key(state), self._action(action), _finite(reward, "reward")
+        if done:
+            target = r
+        elif next_state is None:
+            raise ValueError("next_state is None for a step that is not done")
+        else:
+            target = r + self.params.gamma * float(self._values(self._key(next_state)).max())
+        self._update(key, a, target)
+
+    def learn_target(
+        self,
+        state: Any,
+        action: int,
+        target: float,
+        *,
+        experience: bool = True,
+        ga: bool = False,
+    ) -> None:
+        """Move Q(state, action) toward ``target``; ``experience`` and ``ga`` are ignored."""
+        self._update(self._key(state), self._action(action), _finite(target, "target"))
+
+    def size(self) -> int:
+        """Number of table entries: states with a row x actions."""
+        return len(self._rows) * self.n_actions
+
+    def __len__(self) -> int:
+        """Number of states with a row."""
+        return len(self._rows)
+
+    # -- persistence ------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        keys = sorted(self._rows, key=self._rows.__getitem__)
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "n_inputs": self.n_inputs,
+            "n_actions": self.n_actions,
+            "params": dataclasses.asdict(self.params),
+            "updates": self.updates,
+            "rng": self.rng.bit_generator.state,
+            "states": [np.frombuffer(k, dtype=np.int8).tolist() for k in keys],
+            "q": [self._q[self._rows[k]].tolist() for k in keys],
+        }
+
+    def save(self, path: str | Path) -> None:
+        """Write the table as JSON, atomically."""
+        _write_atomic(Path(path), json.dumps(self.to_dict()) + "\n")
+
+    def load(self, path: str | Path) -> None:
+        """Replace this table with the one saved at ``path``; refuses a corrupt file or one
+        saved for other input or action sizes."""
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise ValueError(f"{path}: not a readable sgxcs Q-table file ({e})") from e
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            raise ValueError(f"{path}: not an sgxcs Q-table file (format must be {FORMAT!r})")
+        if data.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"{path}: format_version {data.get('format_version')!r}")
+        for key, mine in (("n_inputs", self.n_inputs), ("n_actions", self.n_actions)):
+            if data.get(key) != mine:
+                raise ValueError(
+                    f"{path}: saved for {key}={data.get(key)!r}, this table has {key}={mine}"
+                )
+        try:
+            params = QTableParams.from_dict(data["params"])
+            states = np.asarray(data["states"], dtype=np.int8).reshape(-1, self.n_inputs)
+            q = np.asarray(data["q"], dtype=np.float64).reshape(-1, self.n_actions)
+            rng = np.random.default_rng()
+            rng.bit_generator.state = data["rng"]
+            updates = int(data["updates"])
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"{path}: bad Q-table contents ({e})") from e
+        if states.shape[0] != q.shape[0] or not np.isfinite(q).all():
+            raise ValueError(f"{path}: {states.shape[0]} states but {q.shape[0]} rows of values")
+        rows = {s.tobytes(): i for i, s in enumerate(states)}
+        if len(rows) != states.shape[0] or not ((states == 0) | (states == 1)).all():
+            raise ValueError(f"{path}: states repeat or are not bit vectors")
+        self.params, self.rng, self.updates = params, rng, updates
+        self._rows = rows
+        self._q = np.concatenate([q, np.empty((max(16, len(q)), self.n_actions))])
+
+
+def _finite(value: Any, what: str) -> float:
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{what} {value!r} is not finite; expected a real number")
+    return v
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> QTable:
+    """The ``model = "qtable"`` builder of ``experiments.build``: params are ``QTableParams``
+    fields."""
+    return QTable(n_inputs, n_actions, QTableParams.from_dict(params), seed=seed)
+
+
+__all__ = ["QTable", "QTableParams", "build"]
