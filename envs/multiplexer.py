@@ -46,7 +46,12 @@ def multiplexer(bits: Sequence[int] | np.ndarray) -> int:
     arr = np.asarray(bits)
     if arr.ndim != 1:
         raise ValueError(f"bits must be a 1-D sequence of 0/1, got shape {arr.shape}")
-    if not np.isin(arr, (0, 1)).all():
+    if arr.size and (
+        not np.issubdtype(arr.dtype, np.number)
+        or arr.min() < 0
+        or arr.max() > 1
+        or not np.array_equal(arr, arr.astype(np.int8))
+    ):
         raise ValueError(f"bits must contain only 0 and 1, got {arr.tolist()}")
     k = address_bits(arr.size)
     address = 0
@@ -93,6 +98,7 @@ class MultiplexerEnv(gym.Env[np.ndarray, np.int64]):
         self.observation_space = spaces.MultiBinary(self.n_bits)
         self.action_space = spaces.Discrete(2)
         self._bits: np.ndarray | None = None
+        self._answer = 0
         self._last_action: int | None = None
 
     @property
@@ -100,13 +106,14 @@ class MultiplexerEnv(gym.Env[np.ndarray, np.int64]):
         """The correct action for the current bit string."""
         if self._bits is None:
             raise RuntimeError("call reset() before reading the answer")
-        return multiplexer(self._bits)
+        return self._answer
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self._bits = self.np_random.integers(0, 2, size=self.n_bits, dtype=np.int8)
+        self._answer = multiplexer(self._bits)  # once per problem, not per step
         self._last_action = None
         return self._bits.copy(), {"optimal_steps": 1}
 
