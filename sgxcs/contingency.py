@@ -16,9 +16,11 @@ def state_key(state: Any) -> bytes | tuple:
     ints) share one key per content; anything else must be hashable and is its own key."""
     if isinstance(state, np.ndarray):
         return state.astype(np.int8, copy=False).tobytes()
-    if isinstance(state, (list, tuple)):
+    if isinstance(state, (list, tuple)) and all(
+        isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in state
+    ):
         return np.asarray(state, dtype=np.int8).tobytes()
-    hash(state)  # anything else must be hashable (a Signal, a string, ...)
+    hash(state)  # anything else must be hashable (a Signal, a tuple of names, ...)
     return state
 
 

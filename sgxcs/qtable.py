@@ -172,6 +172,25 @@ class QTable:
         """Move Q(state, action) toward ``target``; ``experience`` and ``ga`` are ignored."""
         self._update(self._key(state), self._action(action), _finite(target, "target"))
 
+    def learn_targets(
+        self,
+        state: Any,
+        targets: Any,
+        mask: Any,
+        *,
+        experience: bool = True,
+        ga: bool = False,
+    ) -> None:
+        """``learn_target`` for every action ``a`` with ``mask[a]``, in one call."""
+        key = self._key(state)
+        targets, mask = np.asarray(targets, dtype=float), np.asarray(mask, dtype=bool)
+        if targets.shape != (self.n_actions,) or mask.shape != (self.n_actions,):
+            raise ValueError(
+                f"targets {targets.shape} and mask {mask.shape}: expected ({self.n_actions},)"
+            )
+        for a in np.flatnonzero(mask):
+            self._update(key, int(a), _finite(targets[a], "target"))
+
     def size(self) -> int:
         """Number of table entries: states with a row x actions."""
         return len(self._rows) * self.n_actions

@@ -51,3 +51,9 @@ def test_states_given_as_lists_or_tuples_share_keys_with_arrays():
 def test_none_signal_refused():
     with pytest.raises(ValueError, match="signal is None"):
         CountContingency().observe(A, None)
+
+
+def test_hashable_signals_of_other_kinds_are_kept_as_they_are():
+    c = CountContingency()
+    c.observe(A, ("nod", "button 3"))
+    assert c.social_state(A) == ("nod", "button 3")

@@ -1,0 +1,198 @@
+"""The part the DQN task model and the social MLP share: an MLP of per-action values behind the
+``sgxcs.protocols.Model`` interface (predict / act / size / save / load), with its own seeds.
+
+Values are learned on a scale of ``value_scale`` (the network outputs ``Q / value_scale``; the
+button task's rewards are ±1000), and reported in reward units.
+
+The "confident" prediction of a single network is its system prediction: a network has no
+per-rule fitness to pick a most reliable estimate by, so ``Prediction.confident`` is the same
+array as ``Prediction.system``, and every action is supported (a network answers for every
+state and action).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from sgxcs.protocols import Prediction
+
+from ._torch import (
+    action_index,
+    bits,
+    check_float,
+    check_hidden,
+    check_int,
+    child_seeds,
+    load_file,
+    load_state,
+    mlp,
+    n_parameters,
+    rng_state,
+    save_file,
+    set_rng_state,
+)
+
+
+def check_common(p: Any) -> None:
+    """Checks of the parameters every value network has."""
+    check_hidden("hidden", p.hidden)
+    check_float("lr", p.lr, 0.0, 10.0, open_low=True)
+    check_float("gamma", p.gamma, 0.0, 1.0)
+    check_int("batch_size", p.batch_size, 1)
+    check_int("buffer_size", p.buffer_size, 1)
+    check_int("train_every", p.train_every, 1)
+    check_float("value_scale", p.value_scale, 0.0, float("inf"), open_low=True)
+    check_float("epsilon", p.epsilon, 0.0, 1.0)
+    if p.epsilon_final is not None:
+        check_float("epsilon_final", p.epsilon_final, 0.0, 1.0)
+    check_int("epsilon_decay_steps", p.epsilon_decay_steps, 0)
+    check_float("grad_clip", p.grad_clip, 0.0, float("inf"))
+
+
+class ValueNetwork:
+    """An MLP ``n_inputs`` bits -> ``n_actions`` values, with its optimizer and generators."""
+
+    FORMAT = "sgxcs.neural"
+    FORMAT_VERSION = 1
+    #: file suffix for ``experiments.runner.save_models`` (``save`` writes torch, not JSON)
+    save_suffix = ".pt"
+
+    def __init__(self, n_inputs: int, n_actions: int, params: Any, seed: int | None = None):
+        check_int("n_inputs", n_inputs, 1)
+        check_int("n_actions", n_actions, 1)
+        self.n_inputs = int(n_inputs)
+        self.n_actions = int(n_actions)
+        self.params = params
+        self.seed = seed
+        self._build(seed)
+
+    # -- construction -----------------------------------------------------------------------
+    def _build(self, seed: int | None) -> None:
+        """Network, optimizer and generators from ``seed``: the initial weights, the
+        exploration draws and each replay memory's sampling have independent seeds."""
+        init_seed, explore_seed, *self._memory_seeds = child_seeds(seed, 4)
+        p = self.params
+        self.net = mlp(self.n_inputs, p.hidden, self.n_actions, init_seed)
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=p.lr)
+        self.rng = np.random.default_rng(explore_seed)
+        self.updates = 0  # gradient steps so far
+        self.explore_steps = 0  # act(..., explore=True) calls so far
+
+    def _generator(self, k: int) -> torch.Generator:
+        """The sampling generator of replay memory ``k`` (0 or 1)."""
+        return torch.Generator().manual_seed(self._memory_seeds[k])
+
+    # -- inputs -----------------------------------------------------------------------------
+    def _x(self, state: Any) -> np.ndarray:
+        return bits(state, self.n_inputs)
+
+    def _values(self, x: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            out = self.net(torch.from_numpy(x))
+        return out.numpy().astype(np.float64) * self.params.value_scale
+
+    # -- the Model protocol -----------------------------------------------------------------
+    def predict(self, state: Any) -> Prediction:
+        """The network's values of every action in ``state`` (reward units); ``confident`` is
+        the same array (see the module docstring) and every action is supported."""
+        values = self._values(self._x(state))
+        return Prediction(values, values.copy(), np.ones(self.n_actions, dtype=bool))
+
+    def epsilon(self) -> float:
+        """Probability of a uniformly random action on an explore step, now."""
+        p = self.params
+        if p.epsilon_final is None or p.epsilon_decay_steps == 0:
+            return p.epsilon
+        frac = min(self.explore_steps / p.epsilon_decay_steps, 1.0)
+        return p.epsilon + frac * (p.epsilon_final - p.epsilon)
+
+    def act(self, state: Any, explore: bool) -> int:
+        """Exploring: a uniformly random action with probability ``epsilon()`` (1.0 by default:
+        the agent's explore policy, as XCS explores), else greedy. Not exploring: an action of
+        highest value, ties broken at random."""
+        x = self._x(state)
+        if explore:
+            eps = self.epsilon()
+            self.explore_steps += 1
+            if eps >= 1.0 or self.rng.random() < eps:
+                return int(self.rng.integers(self.n_actions))
+        values = self._values(x)
+        best = np.flatnonzero(values == values.max())
+        return int(best[0] if best.size == 1 else self.rng.choice(best))
+
+    def size(self) -> int:
+        """Number of parameters of the network (a target network, where there is one, is a copy
+        and not counted)."""
+        return n_parameters(self.net)
+
+    # -- training ---------------------------------------------------------------------------
+    def _step(self, loss: torch.Tensor) -> None:
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.params.grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.params.grad_clip)
+        self.optimizer.step()
+        self.updates += 1
+
+    def _q(self, x: torch.Tensor, a: torch.Tensor, net: torch.nn.Module | None = None):
+        net = self.net if net is None else net
+        return net(x).gather(1, a.long().unsqueeze(1)).squeeze(1)
+
+    def _check(self, state: Any, action: Any) -> tuple[np.ndarray, int]:
+        return self._x(state), action_index(action, self.n_actions)
+
+    # -- persistence ------------------------------------------------------------------------
+    def _extra_state(self) -> dict[str, Any]:
+        return {}
+
+    def _load_extra(self, data: dict[str, Any], path: Path) -> None:
+        pass
+
+    def save(self, path: str | Path) -> None:
+        """Everything needed to continue exactly: parameters, network, optimizer, replay
+        memories, counters and random states (``torch.save`` of state dicts, atomically)."""
+        save_file(
+            path,
+            {
+                "format": self.FORMAT,
+                "format_version": self.FORMAT_VERSION,
+                "n_inputs": self.n_inputs,
+                "n_actions": self.n_actions,
+                "params": asdict(self.params),
+                "net": self.net.state_dict(),
+                "optimizer": self.optimizer.state_dict(),
+                "rng": rng_state(self.rng),
+                "updates": self.updates,
+                "explore_steps": self.explore_steps,
+                **self._extra_state(),
+            },
+        )
+
+    def load(self, path: str | Path) -> None:
+        """Replace this model's state (parameters included) with the one saved at ``path``;
+        refuses another kind of file, or one saved for other input or action sizes."""
+        path = Path(path)
+        data = load_file(
+            path, self.FORMAT, self.FORMAT_VERSION,
+            {"n_inputs": self.n_inputs, "n_actions": self.n_actions},
+        )  # fmt: skip
+        try:
+            params = type(self.params).from_dict(data["params"])
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"{path}: bad parameters ({e})") from e
+        fresh = type(self)(self.n_inputs, self.n_actions, params, seed=self.seed)
+        try:
+            load_state(fresh.net, data["net"], path, "network")
+            load_state(fresh.optimizer, data["optimizer"], path, "optimizer state")
+            set_rng_state(fresh.rng, data["rng"])
+            fresh.updates = int(data["updates"])
+            fresh.explore_steps = int(data["explore_steps"])
+            fresh._load_extra(data, path)
+        except (KeyError, TypeError) as e:
+            raise ValueError(f"{path}: incomplete {self.FORMAT} file ({e!r})") from e
+        self.__dict__.update(fresh.__dict__)  # only once everything loaded

@@ -1,0 +1,147 @@
+"""A social model MLP: teaching signal bits -> one predicted value per action, behind the
+``sgxcs.protocols.Model`` interface, so that it swaps in for the XCS Social Model of Algorithm 1.
+
+What it predicts depends on the agent's ``social_mode`` (``sgxcs.agent.AgentConfig``), not on the
+model: in ``reward`` mode (the paper) the agent calls ``learn(signal, a, r, None, True)`` and the
+network learns the immediate task reward of each (signal, action); in ``qvalue`` mode (section 5.3
+and 6 of the paper) the agent calls ``learn_target(signal, a, r + gamma * max_a' Q_S(s'_S, a'))``
+on steps that do not end the problem, and the network learns state-action values.
+
+Every call adds one (signal, action, target) sample to a TorchRL replay memory (first in, first
+out, ``buffer_size``); every ``train_every`` samples one Adam step on the samples added since the
+last step plus a random batch of ``batch_size`` older ones (a squared error on values scaled by
+``value_scale``). ``learn`` with ``done=False`` uses ``r + gamma * max_a' Q(next)`` from the
+network itself. ``predict``: ``confident`` is the system prediction (see ``neural._qnet``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ._memory import Memory
+from ._qnet import ValueNetwork, check_common
+from ._torch import finite, params_from_dict
+
+
+@dataclass(frozen=True)
+class SocialMLPParams:
+    """Every social-MLP hyperparameter; the defaults are the ones the button-task configs use."""
+
+    hidden: tuple[int, ...] = (32,)  # widths of the hidden ReLU layers
+    lr: float = 1e-3  # Adam learning rate
+    gamma: float = 0.7  # discount of learn(..., done=False) only (the agent's gamma otherwise)
+    batch_size: int = 32  # older samples replayed per gradient step
+    buffer_size: int = 2_000  # samples kept (first in, first out)
+    train_every: int = 2  # samples between gradient steps
+    value_scale: float = 1000.0  # the network learns value / value_scale
+    epsilon: float = 1.0  # act(explore=True): probability of a uniformly random action
+    epsilon_final: float | None = None
+    epsilon_decay_steps: int = 0
+    grad_clip: float = 10.0  # max gradient norm (0: no clipping)
+
+    def __post_init__(self) -> None:
+        check_common(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> SocialMLPParams:
+        return params_from_dict(cls, values, "social MLP")
+
+
+_SAMPLE = {"state": np.float32, "action": np.int64, "target": np.float32}
+
+
+class SocialMLP(ValueNetwork):
+    """Signal bits -> value per action (see the module docstring)."""
+
+    FORMAT = "sgxcs.social_mlp"
+
+    def __init__(
+        self,
+        n_inputs: int,
+        n_actions: int,
+        params: SocialMLPParams | None = None,
+        seed: int | None = None,
+    ):
+        params = params if params is not None else SocialMLPParams()
+        super().__init__(n_inputs, n_actions, params, seed)
+
+    def _build(self, seed: int | None) -> None:
+        super()._build(seed)
+        self.memory = Memory(self.params.buffer_size, self._generator(0), _SAMPLE)
+        self.samples = 0  # samples added so far
+
+    def learn(
+        self,
+        state: Any,
+        action: int,
+        reward: float,
+        next_state: Any = None,
+        done: bool = True,
+    ) -> None:
+        """One sample with target ``reward`` (``done``) or ``reward + gamma * max Q(next)``."""
+        r = finite(reward, "reward")
+        if done:
+            target = r
+        elif next_state is None:
+            raise ValueError("next_state is None for a step that is not done")
+        else:
+            target = r + self.params.gamma * float(self._values(self._x(next_state)).max())
+        self.learn_target(state, action, target)
+
+    def learn_target(
+        self,
+        state: Any,
+        action: int,
+        target: float,
+        *,
+        experience: bool = True,
+        ga: bool = False,
+    ) -> None:
+        """One sample (state, action) -> ``target``. ``experience`` and ``ga`` are ignored."""
+        x, a = self._check(state, action)
+        self.memory.add(x, a, finite(target, "target") / self.params.value_scale)
+        self.samples += 1
+        if self.samples % self.params.train_every == 0:
+            self.train_step()
+
+    def train_step(self) -> float:
+        """One gradient step on the new samples and a random batch of older ones."""
+        fresh = self.memory.flush()
+        n = self.memory.stored()
+        if n == 0:
+            return 0.0
+        parts = [fresh] if fresh is not None else []
+        parts.append(self.memory.sample(min(self.params.batch_size, n)))
+        s = torch.cat([t["state"] for t in parts])
+        a = torch.cat([t["action"] for t in parts])
+        y = torch.cat([t["target"] for t in parts])
+        loss = F.mse_loss(self._q(s, a), y)
+        self._step(loss)
+        return float(loss.detach())
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {"memory": self.memory.state_dict(), "samples": self.samples}
+
+    def _load_extra(self, data: dict[str, Any], path: Path) -> None:
+        try:
+            self.memory.load_state_dict(data["memory"])
+        except (RuntimeError, ValueError) as e:
+            raise ValueError(
+                f"{path}: the saved replay memory does not fit this model ({e})"
+            ) from e
+        self.samples = int(data["samples"])
+
+
+def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> SocialMLP:
+    """The ``model = "mlp"`` builder of ``experiments.build``: params are ``SocialMLPParams``
+    fields."""
+    return SocialMLP(n_inputs, n_actions, SocialMLPParams.from_dict(params), seed=seed)
+
+
+__all__ = ["SocialMLP", "SocialMLPParams", "build"]
