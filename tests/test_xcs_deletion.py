@@ -2,39 +2,14 @@
 
 import numpy as np
 import pytest
+from xcs_helpers import cl, population
+from xcs_helpers import idx as rows
 
 from sgxcs.config import XCSConfig
 from sgxcs.ga import delete_from_population, deletion_vote, ga_params
-from sgxcs.population import Population, insert_in_population
+from sgxcs.population import insert_in_population
 from sgxcs.random import new_state
 from sgxcs.xcs import parse_condition
-
-
-def population(rows, n_inputs=3, n_actions=2, capacity=16):
-    p = Population(n_inputs, n_actions, capacity)
-    for r in rows:
-        r = dict(r)
-        p.add(parse_condition(r.pop("condition", "#" * n_inputs), n_inputs), **r)
-    return p
-
-
-def cl(**kw):
-    base = dict(
-        action=0,
-        prediction=0.0,
-        error=0.0,
-        fitness=0.01,
-        aset=1.0,
-        experience=0,
-        timestamp=0,
-        numerosity=1,
-    )
-    base.update(kw)
-    return base
-
-
-def rows(*r):
-    return np.array(r, dtype=np.int64)
 
 
 def check_meta(p):

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from xcs_helpers import bits, cl, idx, population
 
 from sgxcs.config import XCSConfig
 from sgxcs.ga import (
@@ -19,42 +20,11 @@ from sgxcs.ga import (
     select_roulette,
     select_tournament,
 )
-from sgxcs.population import DONT_CARE, Population
+from sgxcs.population import DONT_CARE
 from sgxcs.random import new_state
 from sgxcs.xcs import condition_string, parse_condition
 
 PROPERTY = settings(max_examples=40, deadline=None)
-
-
-def population(rows, n_inputs=3, n_actions=2, capacity=32):
-    p = Population(n_inputs, n_actions, capacity)
-    for r in rows:
-        r = dict(r)
-        p.add(parse_condition(r.pop("condition", "#" * n_inputs), n_inputs), **r)
-    return p
-
-
-def cl(**kw):
-    base = dict(
-        action=0,
-        prediction=0.0,
-        error=0.0,
-        fitness=0.01,
-        aset=1.0,
-        experience=0,
-        timestamp=0,
-        numerosity=1,
-    )
-    base.update(kw)
-    return base
-
-
-def idx(*r):
-    return np.array(r, dtype=np.int64)
-
-
-def bits(text):
-    return np.array([int(c) for c in text], dtype=np.int8)
 
 
 # -- the GA trigger -----------------------------------------------------------------------------

@@ -3,6 +3,8 @@
 
 import numpy as np
 import pytest
+from xcs_helpers import bits, cl
+from xcs_helpers import population as _population
 
 from sgxcs.config import XCSConfig
 from sgxcs.ga import ga_params
@@ -19,30 +21,7 @@ from sgxcs.xcs import XCS, generate_match_set, parse_condition, prediction_array
 
 
 def population(rows, n_inputs=4, n_actions=3, capacity=32):
-    p = Population(n_inputs, n_actions, capacity)
-    for r in rows:
-        r = dict(r)
-        p.add(parse_condition(r.pop("condition", "#" * n_inputs), n_inputs), **r)
-    return p
-
-
-def cl(**kw):
-    base = dict(
-        action=0,
-        prediction=0.0,
-        error=0.0,
-        fitness=0.01,
-        aset=1.0,
-        experience=0,
-        timestamp=0,
-        numerosity=1,
-    )
-    base.update(kw)
-    return base
-
-
-def bits(text):
-    return np.array([int(c) for c in text], dtype=np.int8)
+    return _population(rows, n_inputs, n_actions, capacity)
 
 
 def matches(cond, i, x):

@@ -2,36 +2,13 @@
 
 import numpy as np
 import pytest
+from xcs_helpers import cl, population
 
 from sgxcs.ga import could_subsume, do_action_set_subsumption, does_subsume, is_more_general_row
-from sgxcs.population import Population
 from sgxcs.random import new_state
 from sgxcs.xcs import condition_string, parse_condition
 
 THETA_SUB, EPS0 = 20.0, 10.0
-
-
-def population(rows, n_inputs=3, n_actions=2, capacity=16):
-    p = Population(n_inputs, n_actions, capacity)
-    for r in rows:
-        r = dict(r)
-        p.add(parse_condition(r.pop("condition", "#" * n_inputs), n_inputs), **r)
-    return p
-
-
-def cl(**kw):
-    base = dict(
-        action=0,
-        prediction=0.0,
-        error=0.0,
-        fitness=0.01,
-        aset=1.0,
-        experience=0,
-        timestamp=0,
-        numerosity=1,
-    )
-    base.update(kw)
-    return base
 
 
 def contents(p):

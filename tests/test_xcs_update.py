@@ -3,42 +3,11 @@
 Defaults: beta 0.2 (so 1/beta = 5), alpha 0.1, epsilon0 10, nu 5.
 """
 
-import numpy as np
 import pytest
+from xcs_helpers import cl, idx, population
 
 from sgxcs.config import XCSConfig
-from sgxcs.population import Population
 from sgxcs.update import accuracy, update_fitness, update_params, update_set
-from sgxcs.xcs import parse_condition
-
-
-def idx(*rows):
-    return np.array(rows, dtype=np.int64)
-
-
-def population(rows, n_inputs=3, n_actions=2):
-    """rows: dicts of Population.add keyword arguments (condition as text)."""
-    p = Population(n_inputs, n_actions, 16)
-    for r in rows:
-        r = dict(r)
-        p.add(parse_condition(r.pop("condition", "#" * n_inputs), n_inputs), **r)
-    return p
-
-
-def cl(**kw):
-    base = dict(
-        action=0,
-        prediction=0.0,
-        error=0.0,
-        fitness=0.01,
-        aset=1.0,
-        experience=0,
-        timestamp=0,
-        numerosity=1,
-    )
-    base.update(kw)
-    return base
-
 
 # -- accuracy ------------------------------------------------------------------------------------
 
