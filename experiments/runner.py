@@ -115,7 +115,7 @@ def execute(
     """
     if out is not None:
         out = Path(out)
-        done = _completed(out, config, seed)
+        done = completed(out, config, seed)
         if done is not None:
             return done
         out.mkdir(parents=True, exist_ok=True)
@@ -204,10 +204,7 @@ def make_summary(config, seed, trials, wall, run: Run) -> dict[str, Any]:
 def completed(out: Path, config: dict[str, Any], seed: int) -> dict[str, Any] | None:
     """The summary of the completed run of ``config`` and ``seed`` in ``out``, or None when
     ``out`` holds no such run (nothing, a partial run, or one of another config or seed)."""
-    return _completed(Path(out), config, seed)
-
-
-def _completed(out: Path, config: dict[str, Any], seed: int) -> dict[str, Any] | None:
+    out = Path(out)
     path = out / "summary.json"
     if not (path.exists() and (out / "trials.csv").exists()):
         return None
