@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from sgxcs import __version__
-from sgxcs.xcs import write_text_atomic
+from sgxcs.xcs import warm_up, write_text_atomic
 
 from .build import Run, build
 from .metrics import headline
@@ -120,6 +120,7 @@ def execute(
             return done
         out.mkdir(parents=True, exist_ok=True)
     run = build(config, seed)
+    warm_up()  # the compiled XCS routines load now, not inside the timed loop
     trials: list[dict[str, Any]] = []
     partial = out / "trials.csv.partial" if out is not None else None
     f = open(partial, "w", newline="") if partial is not None else None

@@ -477,6 +477,19 @@ class XCS:
         self._configure()
 
 
+def warm_up() -> None:
+    """Load every compiled routine (from numba's cache, or compile it) with a throwaway XCS, so
+    that a timed run does not pay for it. Touches no other model's state or random numbers."""
+    x = XCS(4, 2, XCSConfig(N=8, theta_ga=0.0), seed=0)
+    s = np.array([0, 1, 1, 0], dtype=np.int8)
+    for _ in range(12):
+        a = x.act(s, True)
+        x.learn(s, a, 1.0, s, False)
+        x.learn(s, x.act(s, False), 0.0, None, True)
+    x.learn_targets(s, np.zeros(2), np.ones(2, dtype=np.bool_), ga=True)
+    x.predict(s)
+
+
 def condition_string(row: np.ndarray) -> str:
     """A condition row as text: '0', '1' and '#'."""
     return "".join("#" if c == DONT_CARE else str(int(c)) for c in row)
