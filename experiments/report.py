@@ -356,7 +356,6 @@ def _claims(
     def verdict(ok: bool | None) -> str:
         return "not measured" if ok is None else ("consistent" if ok else "**not consistent**")
 
-    p_xr, _ = test(xcs, rb)
     compact = None
     if curve(sg, "macro_final") is not None:
         compact = bool(
@@ -364,9 +363,9 @@ def _claims(
             and curve(rb, "macro_final") < curve(xcs, "macro_final")
         )
     rows = [
-        (f"{L[xcs]} and {L[rb]} differ in problems to convergence, significant at 95% "
-         "(Mann-Whitney, p < 0.05; the text does not say which is faster)",
-         faster(xcs, rb), None if p_xr is None else p_xr < 0.05),
+        (f"{L[rb]} converges in fewer problems than {L[xcs]}, significant at 95% (p < 0.05; "
+         "the text says only that they differ, Figures 3-5 show RBXCS ahead)",
+         faster(rb, xcs), faster_sig(rb, xcs, 0.05)),
         (f"{L[sg]} converges in fewer problems than {L[xcs]}, significant at 99.9% (p < 0.001)",
          faster(sg, xcs), faster_sig(sg, xcs, 0.001)),
         (f"{L[sg]} converges in fewer problems than {L[rb]}, significant at 99.9% (p < 0.001)",
