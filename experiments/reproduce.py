@@ -30,7 +30,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from sgxcs.xcs import write_text_atomic
+from sgxcs.files import write_text_atomic
 
 from . import results
 

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from sgxcs.xcs import write_text_atomic
+from sgxcs.files import write_text_atomic
 
 from . import config as cfg
 from . import stats

@@ -22,7 +22,8 @@ from pathlib import Path
 from typing import Any
 
 from sgxcs import __version__
-from sgxcs.xcs import warm_up, write_text_atomic
+from sgxcs.files import write_text_atomic
+from sgxcs.xcs import warm_up
 
 from .build import Run, build
 from .metrics import headline

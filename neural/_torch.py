@@ -19,6 +19,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from sgxcs.checks import finite  # noqa: F401  (re-exported for the neural models)
+
 torch.set_num_threads(int(os.environ.get("SGXCS_TORCH_THREADS", "1")))
 
 
@@ -101,13 +103,6 @@ def action_index(action: Any, n_actions: int) -> int:
     if a != action or not 0 <= a < n_actions:
         raise ValueError(f"action {action!r} out of range; expected 0..{n_actions - 1}")
     return a
-
-
-def finite(value: Any, what: str) -> float:
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{what} {value!r} is not finite; expected a real number")
-    return v
 
 
 # -- numpy generator state (saved with the model) ------------------------------------------------

@@ -19,8 +19,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from .checks import finite
+from .files import write_text_atomic
 from .protocols import Prediction
 
 FORMAT = "sgxcs.qtable"
@@ -151,7 +151,7 @@ class QTable:
         next_state: Any = None,
         done: bool = True,
     ) -> None:
-        key, a, r = self._key(state), self._action(action), _finite(reward, "reward")
+        key, a, r = self._key(state), self._action(action), finite(reward, "reward")
         if done:
             target = r
         elif next_state is None:
@@ -170,7 +170,7 @@ class QTable:
         ga: bool = False,
     ) -> None:
         """Move Q(state, action) toward ``target``; ``experience`` and ``ga`` are ignored."""
-        self._update(self._key(state), self._action(action), _finite(target, "target"))
+        self._update(self._key(state), self._action(action), finite(target, "target"))
 
     def learn_targets(
         self,
@@ -189,7 +189,7 @@ class QTable:
                 f"targets {targets.shape} and mask {mask.shape}: expected ({self.n_actions},)"
             )
         for a in np.flatnonzero(mask):
-            self._update(key, int(a), _finite(targets[a], "target"))
+            self._update(key, int(a), finite(targets[a], "target"))
 
     def size(self) -> int:
         """Number of table entries: states with a row x actions."""
@@ -216,7 +216,7 @@ class QTable:
 
     def save(self, path: str | Path) -> None:
         """Write the table as JSON, atomically."""
-        _write_atomic(Path(path), json.dumps(self.to_dict()) + "\n")
+        write_text_atomic(Path(path), json.dumps(self.to_dict()) + "\n")
 
     def load(self, path: str | Path) -> None:
         """Replace this table with the one saved at ``path``; refuses a corrupt file or one
@@ -252,26 +252,6 @@ class QTable:
         self.params, self.rng, self.updates = params, rng, updates
         self._rows = rows
         self._q = np.concatenate([q, np.empty((max(16, len(q)), self.n_actions))])
-
-
-def _finite(value: Any, what: str) -> float:
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{what} {value!r} is not finite; expected a real number")
-    return v
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> QTable:

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +18,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .checks import finite
 from .config import XCSConfig
+from .files import write_text_atomic
 from .ga import delete_from_population, do_action_set_subsumption, ga_params, run_ga
 from .population import DONT_CARE, Population, action_set, append, match_set
 from .protocols import Prediction
@@ -239,13 +239,6 @@ class XCS:
             raise ValueError(f"action {action!r} out of range; expected 0..{self.n_actions - 1}")
         return a
 
-    @staticmethod
-    def _number(value: Any, what: str) -> float:
-        v = float(value)
-        if not math.isfinite(v):
-            raise ValueError(f"{what} {value!r} is not finite; expected a real number")
-        return v
-
     # -- the Model protocol ------------------------------------------------------------------------
     def _match(self, x: np.ndarray) -> np.ndarray:
         return generate_match_set(
@@ -282,7 +275,7 @@ class XCS:
         update [A] of (state, action), action-set subsumption, GA in [A]."""
         x = self._state(state)
         a = self._action(action)
-        r = self._number(reward, "reward")
+        r = finite(reward, "reward")
         self.time += 1
         P = self.population.arrays
         if done:
@@ -313,7 +306,7 @@ class XCS:
         ``ga``: the GA may run in that action set (the time does not advance either way)."""
         x = self._state(state)
         a = self._action(action)
-        v = self._number(target, "target")
+        v = finite(target, "target")
         P = self.population.arrays
         self._match(x)  # cover the state first, as the update of a real step would
         reinforce(
@@ -511,25 +504,6 @@ def format_rules(rules: list[Rule], limit: int | None = None) -> str:
             f"{r.experience}\t{r.numerosity}"
         )
     return "\n".join(lines) + "\n"
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename: never half-written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode of a new file
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 __all__ = ["XCS", "Rule", "format_rules", "condition_string", "parse_condition"]
