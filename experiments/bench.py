@@ -252,6 +252,19 @@ class Loop:
     macro: int = 0
     micro: int = 0
 
+    def record_maze(self, explore: bool, dt: float, steps: int, optimal: int) -> None:
+        """Add one maze problem's time and steps to its mode's totals."""
+        if explore:
+            self.explore_s += dt
+            self.n_explore += 1
+            self.explore_steps += steps
+        else:
+            self.exploit_s += dt
+            self.n_exploit += 1
+            self.exploit_steps += steps
+            self.exploit_outcome.append(float(steps))
+            self.exploit_optimal.append(optimal)
+
     def rates(self) -> dict[str, float]:
         total = self.explore_s + self.exploit_s
         return {
@@ -344,17 +357,7 @@ def sgxcs_maze(model, task: MazeTask, n: int, exploit_learning: bool = False) ->
             if done or steps >= MAZE_STEPS:
                 break
             x = nx
-        dt = pc() - t0
-        if explore:
-            out.explore_s += dt
-            out.n_explore += 1
-            out.explore_steps += steps
-        else:
-            out.exploit_s += dt
-            out.n_exploit += 1
-            out.exploit_steps += steps
-            out.exploit_outcome.append(float(steps))
-            out.exploit_optimal.append(int(done and steps <= task.optimal[p]))
+        out.record_maze(explore, pc() - t0, steps, int(done and steps <= task.optimal[p]))
     out.macro, out.micro = model.size(), model.micro_size()
     return out
 
@@ -383,17 +386,7 @@ def xcsf_maze(x, task: MazeTask, n: int, exploit_learning: bool = False) -> Loop
             if done or steps >= MAZE_STEPS:
                 break
         end_trial()
-        dt = pc() - t0
-        if explore:
-            out.explore_s += dt
-            out.n_explore += 1
-            out.explore_steps += steps
-        else:
-            out.exploit_s += dt
-            out.n_exploit += 1
-            out.exploit_steps += steps
-            out.exploit_outcome.append(float(steps))
-            out.exploit_optimal.append(int(done and steps <= task.optimal[p]))
+        out.record_maze(explore, pc() - t0, steps, int(done and steps <= task.optimal[p]))
     out.macro, out.micro = int(x.pset_size()), int(x.pset_num())
     return out
 
