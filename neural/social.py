@@ -24,6 +24,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from sgxcs.protocols import td_target
+
 from ._memory import Memory
 from ._qnet import ValueNetwork, check_common
 from ._torch import finite, params_from_dict
@@ -85,13 +87,10 @@ class SocialMLP(ValueNetwork):
         done: bool = True,
     ) -> None:
         """One sample with target ``reward`` (``done``) or ``reward + gamma * max Q(next)``."""
-        r = finite(reward, "reward")
-        if done:
-            target = r
-        elif next_state is None:
-            raise ValueError("next_state is None for a step that is not done")
-        else:
-            target = r + self.params.gamma * float(self._values(self._x(next_state)).max())
+        target = td_target(
+            finite(reward, "reward"), done, next_state, self.params.gamma,
+            lambda nx: float(self._values(self._x(nx)).max()),
+        )  # fmt: skip
         self.learn_target(state, action, target)
 
     def learn_target(

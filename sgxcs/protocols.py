@@ -7,7 +7,7 @@ to move one (state, action) estimate toward a given target (the social bootstrap
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -43,6 +43,18 @@ class Prediction:
         if not self.support.any():
             return 0.0
         return float(np.max(self.system[self.support]))
+
+
+def td_target(
+    reward: float, done: bool, next_state: Any, gamma: float, value_of: Callable[[Any], float]
+) -> float:
+    """The one-step TD target of ``Model.learn``: ``reward`` at the end of a problem, else
+    ``reward + gamma * value_of(next_state)`` (the model's max over actions in the next state)."""
+    if done:
+        return reward
+    if next_state is None:
+        raise ValueError("next_state is None for a step that is not done")
+    return reward + gamma * value_of(next_state)
 
 
 @runtime_checkable

@@ -28,7 +28,7 @@ import numpy as np
 
 from .checks import finite
 from .files import write_text_atomic
-from .protocols import Prediction
+from .protocols import Prediction, td_target
 
 FORMAT = "sgxcs.qtable"
 FORMAT_VERSION = 1
@@ -152,12 +152,10 @@ class QTable:
         done: bool = True,
     ) -> None:
         key, a, r = self._key(state), self._action(action), finite(reward, "reward")
-        if done:
-            target = r
-        elif next_state is None:
-            raise ValueError("next_state is None for a step that is not done")
-        else:
-            target = r + self.params.gamma * float(self._values(self._key(next_state)).max())
+        target = td_target(
+            r, done, next_state, self.params.gamma,
+            lambda nx: float(self._values(self._key(nx)).max()),
+        )  # fmt: skip
         self._update(key, a, target)
 
     def learn_target(

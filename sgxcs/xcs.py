@@ -23,7 +23,7 @@ from .config import XCSConfig
 from .files import write_text_atomic
 from .ga import delete_from_population, do_action_set_subsumption, ga_params, run_ga
 from .population import DONT_CARE, Population, action_set, append, match_set
-from .protocols import Prediction
+from .protocols import Prediction, td_target
 from .random import below, new_state, state_from_list, state_to_list, uniform
 from .update import update_params, update_set
 
@@ -278,15 +278,14 @@ class XCS:
         r = finite(reward, "reward")
         self.time += 1
         P = self.population.arrays
-        if done:
-            target = r
-        else:
-            if next_state is None:
-                raise ValueError("next_state is None for a step that is not done")
-            nx = self._state(next_state)
-            target = r + self.config.gamma * max_prediction(
-                P, nx, self.time, self._mna, self.n_actions, self._cover, self._g, self.rng
-            )
+
+        def value_of(next_x: Any) -> float:
+            return max_prediction(
+                P, self._state(next_x), self.time, self._mna, self.n_actions, self._cover,
+                self._g, self.rng,
+            )  # fmt: skip
+
+        target = td_target(r, done, next_state, self.config.gamma, value_of)
         reinforce(
             P, x, a, target, self.time, self._u, self._g, self.rng, True,
             self.config.do_action_set_subsumption, True,
