@@ -8,7 +8,6 @@ number to override.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -19,7 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from sgxcs.checks import finite  # noqa: F401  (re-exported for the neural models)
+from sgxcs.checks import finite, known_fields  # noqa: F401  (finite: re-exported)
 
 torch.set_num_threads(int(os.environ.get("SGXCS_TORCH_THREADS", "1")))
 
@@ -27,10 +26,7 @@ torch.set_num_threads(int(os.environ.get("SGXCS_TORCH_THREADS", "1")))
 # -- parameters ---------------------------------------------------------------------------------
 def params_from_dict(cls: type, values: Mapping[str, Any], what: str) -> Any:
     """A ``cls`` dataclass from ``values``, refusing unknown keys by name (lists become tuples)."""
-    known = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise ValueError(f"unknown {what} parameter(s) {unknown}; expected some of {sorted(known)}")
+    known_fields(cls, values, f"{what} parameter")
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     return cls(**values)
 

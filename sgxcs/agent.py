@@ -11,13 +11,13 @@ One step of a learning problem is ``step`` (lines 1-13) then ``feedback`` (lines
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .checks import known_fields
 from .protocols import Contingency, Model
 
 SOCIAL_MODES = ("reward", "qvalue")
@@ -66,10 +66,7 @@ class AgentConfig:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> AgentConfig:
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown agent option(s) {unknown}; expected some of {sorted(known)}")
+        known_fields(cls, values, "agent option")
         return cls(**dict(values))
 
 

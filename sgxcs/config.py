@@ -13,6 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from .checks import known_fields
+
 SELECTIONS = ("roulette", "tournament")
 CROSSOVERS = ("uniform", "one_point", "two_point")
 ERROR_UPDATES = ("new_prediction", "old_prediction")
@@ -69,12 +71,7 @@ class XCSConfig:
     def from_dict(cls, values: Mapping[str, Any], base: XCSConfig | None = None) -> XCSConfig:
         """A config from ``values`` over ``base`` (defaults); unknown keys are refused by name."""
         base = base if base is not None else cls()
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(
-                f"unknown XCS parameter(s) {unknown}; expected some of {sorted(known)}"
-            )
+        known_fields(cls, values, "XCS parameter")
         return dataclasses.replace(base, **dict(values))
 
     @classmethod

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .checks import finite
+from .checks import finite, known_fields
 from .files import write_text_atomic
 from .protocols import Prediction, td_target
 
@@ -56,12 +56,7 @@ class QTableParams:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> QTableParams:
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(
-                f"unknown Q-table parameter(s) {unknown}; expected some of {sorted(known)}"
-            )
+        known_fields(cls, values, "Q-table parameter")
         return cls(**dict(values))
 
 
