@@ -66,6 +66,18 @@ class Memory:
     def sample(self, n: int) -> TensorDict:
         return self.buffer.sample(n)
 
+    def fresh_and_replay(self, k: int) -> TensorDict | None:
+        """The rows added since the last call, then ``min(k, stored)`` rows sampled from the
+        buffer (the batch of one training step); None when the buffer is empty."""
+        fresh = self.flush()
+        n = self.stored()
+        if n == 0:
+            return None
+        parts = [fresh] if fresh is not None else []
+        if min(k, n):
+            parts.append(self.sample(min(k, n)))
+        return torch.cat(parts) if parts else None
+
     def stored(self) -> int:
         """Rows in the buffer (not counting pending ones)."""
         return len(self.buffer)

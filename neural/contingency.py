@@ -183,15 +183,10 @@ class LearnedContingency:
 
     def train_step(self) -> float:
         """One cross-entropy step on the new pairs and a random batch of older ones."""
-        fresh = self.memory.flush()
-        n = self.memory.stored()
-        if n == 0:
+        b = self.memory.fresh_and_replay(self.params.batch_size)
+        if b is None:
             return 0.0
-        parts = [fresh] if fresh is not None else []
-        parts.append(self.memory.sample(min(self.params.batch_size, n)))
-        s = torch.cat([t["state"] for t in parts])
-        y = torch.cat([t["signal"] for t in parts])
-        loss = F.cross_entropy(self._logits(s), y)
+        loss = F.cross_entropy(self._logits(b["state"]), b["signal"])
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()

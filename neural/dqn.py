@@ -179,17 +179,14 @@ class DQN(ValueNetwork):
                     next_v = next_q.max(1).values
                 y = b["reward"] + p.gamma * (1.0 - b["done"]) * next_v
             losses.append(F.mse_loss(self._q(b["state"], b["action"]), y))
-        fresh = self.bootstrap.flush()
-        if p.bootstrap_weight > 0 and self.bootstrap.stored():
-            parts = [fresh] if fresh is not None else []
-            k = min(p.bootstrap_batch_size, self.bootstrap.stored())
-            if k:
-                parts.append(self.bootstrap.sample(k))
-            if parts:
-                s = torch.cat([t["state"] for t in parts])
-                a = torch.cat([t["action"] for t in parts])
-                y = torch.cat([t["target"] for t in parts])
-                losses.append(p.bootstrap_weight * F.mse_loss(self._q(s, a), y))
+        if p.bootstrap_weight > 0:
+            b = self.bootstrap.fresh_and_replay(p.bootstrap_batch_size)
+            if b is not None:
+                losses.append(
+                    p.bootstrap_weight * F.mse_loss(self._q(b["state"], b["action"]), b["target"])
+                )
+        else:
+            self.bootstrap.flush()
         if not losses:
             return 0.0
         loss = sum(losses)

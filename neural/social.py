@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 import torch.nn.functional as F
 
 from sgxcs.protocols import td_target
@@ -111,16 +110,10 @@ class SocialMLP(ValueNetwork):
 
     def train_step(self) -> float:
         """One gradient step on the new samples and a random batch of older ones."""
-        fresh = self.memory.flush()
-        n = self.memory.stored()
-        if n == 0:
+        b = self.memory.fresh_and_replay(self.params.batch_size)
+        if b is None:
             return 0.0
-        parts = [fresh] if fresh is not None else []
-        parts.append(self.memory.sample(min(self.params.batch_size, n)))
-        s = torch.cat([t["state"] for t in parts])
-        a = torch.cat([t["action"] for t in parts])
-        y = torch.cat([t["target"] for t in parts])
-        loss = F.mse_loss(self._q(s, a), y)
+        loss = F.mse_loss(self._q(b["state"], b["action"]), b["target"])
         self._step(loss)
         return float(loss.detach())
 
