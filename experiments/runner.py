@@ -161,8 +161,8 @@ def save_models(run: Run, out: Path) -> list[Path]:
     in ``save_suffix``; one without ``to_dict``, so not JSON, defaults to ``.bin``) and
     ``contingency.json`` (the contingency's ``to_dict()``).
 
-    Each file is written under a temporary name and renamed, so none is ever half-written.
-    Returns the files written.
+    Every file is written atomically (``Model.save`` promises it), so none is ever
+    half-written. Returns the files written.
     """
     written: list[Path] = []
     agent = run.agent
@@ -173,13 +173,7 @@ def save_models(run: Run, out: Path) -> list[Path]:
             ".json" if hasattr(model, "to_dict") else ".bin"
         )
         path = out / f"{name}{suffix}"
-        tmp = out / f".{path.name}.{os.getpid()}.tmp"
-        try:
-            model.save(tmp)
-            os.replace(tmp, path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
+        model.save(path)  # Model.save writes atomically
         written.append(path)
     to_dict = getattr(agent.contingency, "to_dict", None)
     if to_dict is not None:
