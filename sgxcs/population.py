@@ -64,10 +64,6 @@ class Population:
     def version(self) -> int:
         return int(self.meta[META_VERSION])
 
-    def column(self, name: str) -> np.ndarray:
-        """A view of the live rows of one array (``cond``, ``pred``, ``num``, ...)."""
-        return getattr(self, name)[: self.n_macro]
-
     def add(
         self, condition: np.ndarray, action: int, prediction: float, error: float,
         fitness: float, aset: float = 1.0, experience: int = 0, timestamp: int = 0,

@@ -229,3 +229,12 @@ def test_silent_teacher_makes_sgxcs_exactly_xcs():
 def test_teacher_changes_the_run():
     sets = ["run.problems=300"]
     assert _trials("buttons_xcs", sets) != _trials("buttons_sgxcs", sets)
+
+
+def test_prediction_record_best_action_and_max_value_skip_unsupported_actions():
+    p = Prediction(
+        np.array([5.0, 9.0, 7.0]), np.array([5.0, 9.0, 7.0]), np.array([True, False, True])
+    )
+    assert p.best_action() == 2 and p.max_value() == 7.0 and p.n_actions == 3
+    empty = Prediction(np.zeros(2), np.zeros(2), np.zeros(2, dtype=bool))
+    assert empty.max_value() == 0.0
