@@ -44,7 +44,11 @@ def test_map_rows_name_models_by_their_listed_spec(gmap, tmp_path):
                   progress=False)  # fmt: skip
     rows = gmap.collect(tmp_path, [5, 10], models, 2, 120)
     assert [(r["key"], r["n_buttons"]) for r in rows] == [
-        ("buttons_xcs", 5), ("buttons_qtable", 5), ("buttons_xcs", 10), ("buttons_qtable", 10)]
+        ("buttons_xcs", 5),
+        ("buttons_qtable", 5),
+        ("buttons_xcs", 10),
+        ("buttons_qtable", 10),
+    ]
     assert rows[2]["run_key"] == "buttons_xcs+task.N=4000"
     summary = tmp_path / "n10" / "runs" / "buttons_xcs+task.N=4000" / "seed0" / "summary.json"
     assert json.loads(summary.read_text())["config"]["task"]["N"] == 4000
