@@ -74,6 +74,11 @@ class XCSConfig:
     #: matches (Butz & Wilson 2001); "free": a specific allele becomes '#' and a '#' a random bit
     #: (xcsf's ternary mutation).
     mutation: str = "niche"
+    #: Self-adaptive mutation (xcsf's ternary conditions): every classifier carries its own μ,
+    #: uniform in [0.0005, 1) when covered; a GA child inherits its parent's, multiplied by
+    #: exp(N(0, 1)) and clamped to [0.0005, 1], and mutates its alleles and action at that rate
+    #: (xcsf adapts a second rate for the action). Off: every child mutates at ``mu``.
+    self_adaptive_mutation: bool = False
     #: Who may subsume a GA child: its "parents" (Butz & Wilson 2001), or, when neither parent
     #: does, also a random member of [A] that could and is more general ("action_set", xcsf).
     ga_subsumers: str = "parents"
@@ -228,7 +233,8 @@ def _validate(c: XCSConfig) -> None:
             f"a fraction in [{MIN_TOURNAMENT}, 1] (a smaller one redraws a tournament of a small "
             "action set ~1/tournament_size times, inside one uninterruptible compiled call)",
         )
-    for key in ("do_ga_subsumption", "do_action_set_subsumption", "mutate_action", "mam"):
+    for key in ("do_ga_subsumption", "do_action_set_subsumption", "mutate_action", "mam",
+                "self_adaptive_mutation"):  # fmt: skip
         if not isinstance(getattr(c, key), bool):
             raise bad(key, getattr(c, key), "true or false")
     for key, allowed in (

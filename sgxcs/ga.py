@@ -14,11 +14,13 @@ from numba import njit
 
 from .config import CROSSOVERS, MUTATIONS, SELECTIONS, XCSConfig
 from .population import DONT_CARE, META_MACRO, META_MICRO, insert_in_population, remove
-from .random import below, uniform
+from .random import below, normal, uniform
 
 SEL_ROULETTE, SEL_TOURNAMENT = 0, 1
 X_UNIFORM, X_ONE_POINT, X_TWO_POINT = 0, 1, 2
 MUT_NICHE, MUT_FREE = 0, 1
+#: The smallest self-adapted mutation rate (xcsf's MU_EPSILON).
+MU_MIN = 0.0005
 
 
 class GAParams(NamedTuple):
@@ -43,6 +45,7 @@ class GAParams(NamedTuple):
     mutation: int  # MUT_NICHE or MUT_FREE
     subsume_in_set: bool  # a child no parent subsumes may be subsumed by a member of [A]
     child_mean_prediction: bool  # a crossed child's p is its parents' mean
+    self_adaptive: bool  # each classifier carries its own μ, adapted in every child
 
 
 def ga_params(c: XCSConfig, n_actions: int) -> GAParams:
@@ -67,6 +70,7 @@ def ga_params(c: XCSConfig, n_actions: int) -> GAParams:
         mutation=MUTATIONS.index(c.mutation),
         subsume_in_set=c.ga_subsumers == "action_set",
         child_mean_prediction=c.child_prediction == "mean",
+        self_adaptive=bool(c.self_adaptive_mutation),
     )
 
 
@@ -81,7 +85,7 @@ def ga_from(a: np.ndarray) -> GAParams:
     """The ``GAParams`` of ``ga_array`` (inside compiled code)."""
     return GAParams(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], int(a[8]), a[9], int(a[10]),
                     a[11] > 0.0, a[12] > 0.0, int(a[13]), a[14], a[15], int(a[16]), a[17] > 0.0,
-                    a[18] > 0.0)  # fmt: skip
+                    a[18] > 0.0, a[19] > 0.0)  # fmt: skip
 
 
 # -- deletion ---------------------------------------------------------------------------------
@@ -281,12 +285,25 @@ def crossover(a: np.ndarray, b: np.ndarray, kind: int, rng) -> None:
 
 
 @njit(cache=True)
-def mutate(cond_row: np.ndarray, action: int, x: np.ndarray, g: GAParams, rng) -> int:
-    """APPLY MUTATION. Niche mutation: a mutated allele flips between '#' and the input's bit,
-    so the child still matches x; free mutation: a specific allele becomes '#', a '#' a random
-    bit. Action mutation (if on) picks another action uniformly. Returns the (possibly new)
-    action."""
-    mu = g.mu
+def initial_rate(g: GAParams, rng) -> float:
+    """μ of a covering classifier: the config's, or with self-adaptive mutation uniform in
+    [MU_MIN, 1) (xcsf's ``sam_init``)."""
+    return MU_MIN + (1.0 - MU_MIN) * uniform(rng) if g.self_adaptive else g.mu
+
+
+@njit(cache=True)
+def adapt_rate(mu: float, rng) -> float:
+    """Log-normal self-adaptation of a child's inherited μ: μ·exp(N(0, 1)), clamped to
+    [MU_MIN, 1] (xcsf's ``sam_adapt``, SAM_LOG_NORMAL)."""
+    return min(max(mu * np.exp(normal(rng)), MU_MIN), 1.0)
+
+
+@njit(cache=True)
+def mutate(cond_row: np.ndarray, action: int, x: np.ndarray, mu: float, g: GAParams, rng) -> int:
+    """APPLY MUTATION at rate ``mu`` per allele and for the action. Niche mutation: a mutated
+    allele flips between '#' and the input's bit, so the child still matches x; free mutation: a
+    specific allele becomes '#', a '#' a random bit. Action mutation (if on) picks another action
+    uniformly. Returns the (possibly new) action."""
     free = g.mutation == MUT_FREE
     for j in range(cond_row.shape[0]):
         if uniform(rng) < mu:
@@ -327,7 +344,8 @@ def run_ga(P, aset_idx: np.ndarray, x: np.ndarray, t: int, g: GAParams, rng) -> 
     Two parents by selection, two children (copies with numerosity 1 and the parents' micro
     fitness F / num); with probability χ crossover, the children then taking the parents' mean
     p (or keeping their own, ``child_prediction``), ε and F; the children's F scaled by
-    ``fitness_reduction`` and ε by ``error_reduction``; mutation; GA subsumption by a parent (or
+    ``fitness_reduction`` and ε by ``error_reduction``; mutation (at the parent's μ, first
+    adapted when ``self_adaptive``); GA subsumption by a parent (or
     else by a random more general member of [A] that could subsume, ``ga_subsumers``), else
     INSERT IN POPULATION; DELETE FROM POPULATION."""
     if aset_idx.shape[0] == 0 or not ga_due(P, aset_idx, t, g.theta_ga):
@@ -350,6 +368,8 @@ def run_ga(P, aset_idx: np.ndarray, x: np.ndarray, t: int, g: GAParams, rng) -> 
     c_err = np.array([err[p1], err[p2]])
     c_fit = np.array([fit[p1] / num[p1], fit[p2] / num[p2]])
     c_as = np.array([aset[p1], aset[p2]])
+    # each child's μ: its own parent's, self-adapted (crossover swaps alleles only); else μ
+    c_mu = np.array([P.mu[p1], P.mu[p2]]) if g.self_adaptive else np.array([g.mu, g.mu])
     if uniform(rng) < g.chi:
         crossover(children[0], children[1], g.crossover, rng)
         if g.child_mean_prediction:
@@ -363,7 +383,9 @@ def run_ga(P, aset_idx: np.ndarray, x: np.ndarray, t: int, g: GAParams, rng) -> 
     tracked[0], tracked[1] = p1, p2
     tracked[2:] = aset_idx
     for k in range(2):
-        c_act[k] = mutate(children[k], c_act[k], x, g, rng)
+        if g.self_adaptive:
+            c_mu[k] = adapt_rate(c_mu[k], rng)
+        c_act[k] = mutate(children[k], c_act[k], x, c_mu[k], g, rng)
     for k in range(2):
         subsumer = -1
         if g.do_ga_subsumption:
@@ -379,7 +401,7 @@ def run_ga(P, aset_idx: np.ndarray, x: np.ndarray, t: int, g: GAParams, rng) -> 
             P.meta[META_MICRO] += 1
         else:
             insert_in_population(
-                P, children[k], c_act[k], c_pred[k], c_err[k], c_fit[k], c_as[k], t
+                P, children[k], c_act[k], c_pred[k], c_err[k], c_fit[k], c_as[k], t, c_mu[k]
             )
         delete_from_population(P, g, rng, tracked)
     return True

@@ -25,6 +25,9 @@ from numba import njit
 
 DONT_CARE = 2
 META_MACRO, META_MICRO, META_VERSION, META_NEXT_UID = 0, 1, 2, 3
+#: The rows of ``Population.floats`` and ``Population.ints`` (see ``columns``).
+FLOAT_COLUMNS = ("pred", "err", "fit", "aset", "mu")
+INT_COLUMNS = ("act", "exp", "ts", "num", "uid")
 
 
 class Columns(NamedTuple):
@@ -43,38 +46,37 @@ class Columns(NamedTuple):
     care: np.ndarray  # uint64 [capacity, words]: 1 where the allele is specific
     value: np.ndarray  # uint64 [capacity, words]: the specific bits
     uid: np.ndarray  # int64: unique id of the macro-classifier
+    mu: np.ndarray  # float64: mutation rate μ it was born with; its GA children inherit it
 
 
 class Population:
     """The classifiers of one XCS: condition, action, prediction p, error ε, fitness F,
-    action-set size estimate as, experience exp, time stamp ts, numerosity num."""
+    action-set size estimate as, experience exp, time stamp ts, numerosity num, and the mutation
+    rate μ its children are born with (the config's μ unless ``self_adaptive_mutation``)."""
 
     def __init__(self, n_inputs: int, n_actions: int, capacity: int):
         self.n_inputs = int(n_inputs)
         self.n_actions = int(n_actions)
         self.capacity = int(capacity)
         self.cond = np.zeros((capacity, n_inputs), dtype=np.int8)
-        self.act = np.zeros(capacity, dtype=np.int64)
-        self.pred = np.zeros(capacity, dtype=np.float64)
-        self.err = np.zeros(capacity, dtype=np.float64)
-        self.fit = np.zeros(capacity, dtype=np.float64)
-        self.aset = np.zeros(capacity, dtype=np.float64)
-        self.exp = np.zeros(capacity, dtype=np.int64)
-        self.ts = np.zeros(capacity, dtype=np.int64)
-        self.num = np.zeros(capacity, dtype=np.int64)
+        # the numeric columns live in two blocks, one row each, so that a call into compiled
+        # code unboxes 6 arrays instead of 14 (~150 ns each)
+        self.floats = np.zeros((len(FLOAT_COLUMNS), capacity), dtype=np.float64)
+        self.ints = np.zeros((len(INT_COLUMNS), capacity), dtype=np.int64)
+        self.pred, self.err, self.fit, self.aset, self.mu = self.floats
+        self.act, self.exp, self.ts, self.num, self.uid = self.ints
         self.meta = np.zeros(4, dtype=np.int64)
         words = (n_inputs + 63) // 64
         self.care = np.zeros((capacity, words), dtype=np.uint64)
         self.value = np.zeros((capacity, words), dtype=np.uint64)
-        self.uid = np.zeros(capacity, dtype=np.int64)
         self.arrays = Columns(
             self.cond, self.act, self.pred, self.err, self.fit, self.aset,
-            self.exp, self.ts, self.num, self.meta, self.care, self.value, self.uid,
+            self.exp, self.ts, self.num, self.meta, self.care, self.value, self.uid, self.mu,
         )  # fmt: skip
-        #: The same columns as a plain tuple: what Python passes to the compiled entry points
-        #: (numba types a named tuple argument through a slow path, ~3 µs more per call), which
-        #: name them again with ``columns``.
-        self.packed = tuple(self.arrays)
+        #: The blocks as a plain tuple: what Python passes to the compiled entry points (numba
+        #: types a named tuple argument through a slow path, ~3 µs more per call), which name
+        #: the columns again with ``columns``.
+        self.packed = (self.cond, self.floats, self.ints, self.meta, self.care, self.value)
 
     @property
     def n_macro(self) -> int:
@@ -95,7 +97,7 @@ class Population:
     def add(
         self, condition: np.ndarray, action: int, prediction: float, error: float,
         fitness: float, aset: float = 1.0, experience: int = 0, timestamp: int = 0,
-        numerosity: int = 1, uid: int | None = None,
+        numerosity: int = 1, uid: int | None = None, mutation_rate: float = 0.04,
     ) -> int:  # fmt: skip
         """Append one macro-classifier as it is (no merging); returns its row. ``uid``: its id
         (a restored classifier keeps its own; ids must be unique); None: the next free id."""
@@ -108,7 +110,7 @@ class Population:
         row = int(
             append(self.arrays, cond, int(action), float(prediction), float(error),
                    float(fitness), float(aset), int(experience), int(timestamp),
-                   int(numerosity))
+                   int(numerosity), float(mutation_rate))
         )  # fmt: skip
         if uid is not None:
             self.uid[row] = int(uid)
@@ -118,9 +120,11 @@ class Population:
 
 @njit(cache=True)
 def columns(T) -> Columns:
-    """The named columns of a plain tuple ``Population.packed`` (inside compiled code)."""
-    return Columns(T[0], T[1], T[2], T[3], T[4], T[5], T[6], T[7], T[8], T[9], T[10], T[11],
-                   T[12])  # fmt: skip
+    """The named columns of a plain tuple ``Population.packed`` (inside compiled code): views
+    of its rows of floats (``FLOAT_COLUMNS``) and of ints (``INT_COLUMNS``)."""
+    cond, f, i, meta, care, value = T
+    return Columns(cond, i[0], f[0], f[1], f[2], f[3], i[1], i[2], i[3], meta, care, value, i[4],
+                   f[4])  # fmt: skip
 
 
 @njit(cache=True)
@@ -195,7 +199,7 @@ def action_set(P, mset: np.ndarray, action: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def append(P, cond_row, action, p, e, f, a_s, experience, timestamp, numerosity) -> int:
+def append(P, cond_row, action, p, e, f, a_s, experience, timestamp, numerosity, mu) -> int:
     """Add a macro-classifier at the end of the live rows, with the next free uid; returns its
     row."""
     meta = P.meta
@@ -210,6 +214,7 @@ def append(P, cond_row, action, p, e, f, a_s, experience, timestamp, numerosity)
     P.exp[i] = experience
     P.ts[i] = timestamp
     P.num[i] = numerosity
+    P.mu[i] = mu
     P.uid[i] = meta[META_NEXT_UID]
     meta[META_NEXT_UID] += 1
     meta[META_MACRO] += 1
@@ -243,6 +248,7 @@ def remove(P, i: int) -> int:
     P.ts[i] = P.ts[last]
     P.num[i] = P.num[last]
     P.uid[i] = P.uid[last]
+    P.mu[i] = P.mu[last]
     return last
 
 
@@ -274,15 +280,15 @@ def find_identical(P, cond_row: np.ndarray, action: int) -> int:
 
 
 @njit(cache=True)
-def insert_in_population(P, cond_row, action, p, e, f, a_s, timestamp) -> int:
+def insert_in_population(P, cond_row, action, p, e, f, a_s, timestamp, mu) -> int:
     """Butz & Wilson's INSERT IN POPULATION: merge into an identical macro-classifier
-    (numerosity + 1) or append a new one. Returns the row."""
+    (numerosity + 1; it keeps its own μ) or append a new one. Returns the row."""
     i = find_identical(P, cond_row, action)
     if i >= 0:
         P.num[i] += 1
         P.meta[META_MICRO] += 1
         return i
-    return append(P, cond_row, action, p, e, f, a_s, 0, timestamp, 1)
+    return append(P, cond_row, action, p, e, f, a_s, 0, timestamp, 1, mu)
 
 
 @njit(cache=True)

@@ -66,3 +66,11 @@ def uniform(s: np.ndarray) -> float:
 def below(s: np.ndarray, n: int) -> int:
     """An integer uniform in 0 .. n-1 (n >= 1)."""
     return min(int(uniform(s) * n), n - 1)
+
+
+@njit(cache=True)
+def normal(s: np.ndarray) -> float:
+    """A standard normal draw (Box-Muller, from two uniforms)."""
+    u1 = 1.0 - uniform(s)  # in (0, 1]: log(u1) is finite
+    u2 = uniform(s)
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)

@@ -26,7 +26,7 @@ FORMAT_VERSION = 2
 
 #: One classifier as ``Population.add`` takes it: condition, action, prediction, error, fitness,
 #: action-set size, experience, time stamp, numerosity.
-Row = tuple[np.ndarray, int, float, float, float, float, int, int, int]
+Row = tuple[np.ndarray, int, float, float, float, float, int, int, int, float | None]
 
 
 def xcs_sizes(n_inputs: Any, n_actions: Any) -> tuple[int, int]:
@@ -110,7 +110,9 @@ def _int(row: dict, key: str, low: int) -> int:
 def classifier(row: Any, n_inputs: int, n_actions: int, time: int) -> Row:
     """One saved classifier, every field checked: a condition over ``n_inputs`` symbols, an
     action in range, a finite prediction, error >= 0, fitness >= 0, action-set size > 0, integer
-    experience >= 0, time stamp in 0..time and numerosity >= 1 (``2.7`` is refused)."""
+    experience >= 0, time stamp in 0..time, numerosity >= 1 (``2.7`` is refused) and, when
+    given, a mutation rate in [0, 1] (None when absent: files before it load with the config's
+    μ)."""
     if not isinstance(row, dict):
         raise ValueError(f"{row!r}: expected a table of fields")
     try:
@@ -127,9 +129,12 @@ def classifier(row: Any, n_inputs: int, n_actions: int, time: int) -> Row:
         if stamp > time:
             raise ValueError(f"time_stamp={stamp} is after the model's time {time}")
         numerosity = _int(row, "numerosity", 1)
+        rate = _number(row, "mutation_rate", 0.0) if "mutation_rate" in row else None
+        if rate is not None and rate > 1.0:
+            raise ValueError(f"mutation_rate={rate!r} is invalid: expected a probability in [0, 1]")
     except KeyError as e:
         raise ValueError(f"missing field {e}") from None
-    return cond, action, prediction, error, fitness, aset, experience, stamp, numerosity
+    return cond, action, prediction, error, fitness, aset, experience, stamp, numerosity, rate
 
 
 def xcs_state(

@@ -28,6 +28,7 @@ from .ga import (
     ga_array,
     ga_from,
     ga_params,
+    initial_rate,
     run_ga,
 )
 from .population import (
@@ -45,6 +46,32 @@ from .random import below, new_state, state_to_list, uniform
 from .update import UpdateParams, update_array, update_from, update_params, update_set
 
 FORMAT, FORMAT_VERSION = validate.FORMAT, validate.FORMAT_VERSION
+_INT8 = np.dtype(np.int8)
+_BITS = bytes((0, 1))
+
+
+class _Compiled:
+    """A compiled entry point called without numba's dispatcher: ``.call(*args)``.
+
+    The dispatcher types every argument on every call (~1.5 µs for the population's 13 arrays,
+    a tenth of a mux6 learning problem). ``call`` resolves the compiled code once, for the types
+    of its first call's arguments, which every later call repeats: the columns' dtypes are
+    fixed, a state is always a C-contiguous, aligned, writeable int8 vector (``XCS._state``),
+    and scalars are passed as ``int``, ``float`` and ``bool``."""
+
+    __slots__ = ("dispatcher", "call")
+
+    def __init__(self, dispatcher) -> None:
+        self.dispatcher = dispatcher
+        self.call = self._first
+
+    def _first(self, *args):
+        d = self.dispatcher
+        sig = tuple(d.typeof_pyval(a) for a in args)
+        if sig not in d.overloads:
+            d.compile(sig)
+        self.call = d.overloads[sig].entry_point
+        return self.call(*args)
 
 
 class CoverParams(NamedTuple):
@@ -88,7 +115,8 @@ def generate_match_set(P, x, t, mna, n_actions, cover: CoverParams, g: GAParams,
         cond_row = np.empty(x.shape[0], dtype=np.int8)
         for j in range(x.shape[0]):
             cond_row[j] = DONT_CARE if uniform(rng) < cover.p_hash else x[j]
-        append(P, cond_row, action, cover.p_init, cover.epsilon_init, cover.f_init, 1.0, 0, t, 1)
+        append(P, cond_row, action, cover.p_init, cover.epsilon_init, cover.f_init, 1.0, 0, t, 1,
+               initial_rate(g, rng))  # fmt: skip
         delete_from_population(P, g, rng, np.empty(0, dtype=np.int64))
 
 
@@ -327,6 +355,9 @@ class XCS:
         self._cover = np.array([c.p_hash, c.p_init, c.epsilon_init, c.f_init], dtype=np.float64)
         self._mna = min(c.mna(self.n_actions), self.n_actions)
         self._micro = c.confident_by == "micro_fitness"
+        self._gamma = float(c.gamma)
+        self._do_as_sub = bool(c.do_action_set_subsumption)
+        self._shape = (self.n_inputs,)
 
     def _clear_sets(self) -> None:
         #: [A] of the last ``act``: (state, action, uids), until ``learn`` takes it.
@@ -336,6 +367,11 @@ class XCS:
 
     # -- input checks ---------------------------------------------------------------------------
     def _state(self, state: Any) -> np.ndarray:
+        """``state`` as a C-contiguous, aligned, writeable int8 bit vector (what the compiled
+        entry points are resolved for), refused with a clear error when it is not bits."""
+        if (type(state) is np.ndarray and state.dtype is _INT8 and state.shape == self._shape
+                and state.flags.carray and not state.tobytes().translate(None, _BITS)):  # fmt: skip
+            return state  # the common case, checked without a compiled call
         x = state if type(state) is np.ndarray else np.asarray(state)
         if x.shape != (self.n_inputs,):
             raise ValueError(
@@ -351,7 +387,7 @@ class XCS:
                 raise ValueError(f"state {np.asarray(state).tolist()} is not made of bits 0/1")
         if not bits_ok(x):
             raise ValueError(f"state {x.tolist()} has values other than 0 and 1")
-        return x
+        return x if x.flags.carray else np.require(x, requirements="CAW")
 
     def _action(self, action: Any) -> int:
         a = int(action)
@@ -364,7 +400,7 @@ class XCS:
         """The prediction array of ``state`` from the classifiers that match it now: a query,
         it changes nothing (no covering; an action no classifier advocates has no support)."""
         x = self._state(state)
-        system, confident, support, experience, error = predict_state(
+        system, confident, support, experience, error = _PREDICT_STATE.call(
             self.population.packed, x, self.n_actions, self._micro
         )
         return Prediction(system, confident, support, experience, error)
@@ -381,10 +417,10 @@ class XCS:
         prev_uids, prev_x, prev_r, prev_ga = (
             (prev[0], prev[1], prev[2], prev[4]) if prev is not None else (_NO_UIDS, x, 0.0, False)
         )
-        action, uids = act_step(
+        action, uids = _ACT_STEP.call(
             self.population.packed, x, self.time, self._mna, self._cover, self._g, self._u,
-            self.rng, bool(explore), prev_uids, prev_x, prev_r, self.config.gamma, prev_ga,
-            self.config.do_action_set_subsumption,
+            self.rng, bool(explore), prev_uids, prev_x, prev_r, self._gamma, prev_ga,
+            self._do_as_sub,
         )  # fmt: skip
         self._pending = None
         self._chosen = (x, int(action), uids)
@@ -416,17 +452,21 @@ class XCS:
         self.time += 1
         chosen = self._chosen
         self._chosen = None
-        if chosen is not None and chosen[1] == a and chosen[0].tobytes() == x.tobytes():
+        if (
+            chosen is not None
+            and chosen[1] == a
+            and (chosen[0] is x or chosen[0].tobytes() == x.tobytes())
+        ):
             uids = chosen[2]
         else:
-            uids = covered_action_set(
+            uids = _COVERED_ACTION_SET.call(
                 self.population.packed, x, a, self.time, self._mna, self._cover, self._g,
                 self.rng,
             )  # fmt: skip
         if done:
-            update_members(
+            _UPDATE_MEMBERS.call(
                 self.population.packed, uids, x, r, self.time, self._u, self._g, self.rng, True,
-                self.config.do_action_set_subsumption, bool(ga),
+                self._do_as_sub, bool(ga),
             )  # fmt: skip
         else:
             self._pending = (uids, x, r, nx, bool(ga))
@@ -435,10 +475,9 @@ class XCS:
         """Make the pending [A]-1 update with a fresh [M] of the state it awaits."""
         uids, prev_x, r, nx, ga = self._pending
         self._pending = None
-        update_previous(
+        _UPDATE_PREVIOUS.call(
             self.population.packed, uids, prev_x, r, nx, self.time, self._mna, self._cover,
-            self._g, self._u, self.rng, self.config.gamma, ga,
-            self.config.do_action_set_subsumption,
+            self._g, self._u, self.rng, self._gamma, ga, self._do_as_sub,
         )  # fmt: skip
 
     def learn_target(
@@ -478,8 +517,8 @@ class XCS:
         """``learn_target(state, a, targets[a])`` for every action with ``mask[a]``, in action
         order, in one compiled call (exactly the same result as the loop)."""
         x = self._state(state)
-        t = np.asarray(targets, dtype=np.float64)
-        m = np.asarray(mask, dtype=np.bool_)
+        t = np.require(targets, np.float64, "CAW")
+        m = np.require(mask, np.bool_, "CAW")
         if t.shape != (self.n_actions,) or m.shape != (self.n_actions,):
             raise ValueError(
                 f"targets {t.shape} / mask {m.shape}: expected shape ({self.n_actions},) each"
@@ -494,10 +533,10 @@ class XCS:
         w = finite(weight, "weight")
         if not 0.0 < w <= 1.0:
             raise ValueError(f"weight={weight!r}: expected a factor in (0, 1]")
-        update_each(
+        _UPDATE_EACH.call(
             self.population.packed, x, targets, mask, self.time, self._mna, self._cover,
-            self._u, self._g, self.rng, bool(experience),
-            self.config.do_action_set_subsumption and bool(experience), bool(ga), w,
+            self._u, self._g, self.rng, bool(experience), self._do_as_sub and bool(experience),
+            bool(ga), w,
         )  # fmt: skip
 
     def size(self) -> int:
@@ -553,6 +592,7 @@ class XCS:
                     "time_stamp": int(p.ts[i]),
                     "numerosity": int(p.num[i]),
                     "uid": int(p.uid[i]),
+                    "mutation_rate": float(p.mu[i]),
                 }
                 for i in range(n)
             ],
@@ -593,8 +633,8 @@ class XCS:
             data, self.n_inputs, self.n_actions, source
         )
         population = Population(self.n_inputs, self.n_actions, config.N + self.n_actions + 4)
-        for row, uid in zip(rows, uids):
-            population.add(*row, uid=uid)
+        for (*fields, rate), uid in zip(rows, uids):
+            population.add(*fields, uid=uid, mutation_rate=config.mu if rate is None else rate)
         population.meta[3] = next_uid
         try:
             chosen, pending = self._sets_from(data if data["format_version"] > 1 else {})
@@ -624,6 +664,12 @@ class XCS:
 
 
 _NO_UIDS = np.empty(0, dtype=np.int64)
+_ACT_STEP = _Compiled(act_step)
+_UPDATE_MEMBERS = _Compiled(update_members)
+_COVERED_ACTION_SET = _Compiled(covered_action_set)
+_UPDATE_PREVIOUS = _Compiled(update_previous)
+_UPDATE_EACH = _Compiled(update_each)
+_PREDICT_STATE = _Compiled(predict_state)
 
 
 def warm_up() -> None:

@@ -178,7 +178,7 @@ def test_delete_mean_fitness_is_per_micro_classifier():
 def test_insert_merges_identical_condition_and_action():
     p = population([cl(condition="01#", action=1, numerosity=2, fitness=0.3, prediction=5.0)])
     c = parse_condition("01#", 3)
-    row = insert_in_population(p.arrays, c, 1, 99.0, 9.0, 0.9, 7.0, 42)
+    row = insert_in_population(p.arrays, c, 1, 99.0, 9.0, 0.9, 7.0, 42, 0.04)
     assert row == 0
     assert (p.n_macro, p.n_micro, int(p.num[0])) == (1, 3, 3)
     # the merged macro-classifier keeps its own parameters
@@ -188,9 +188,9 @@ def test_insert_merges_identical_condition_and_action():
 def test_insert_appends_otherwise():
     p = population([cl(condition="01#", action=1, numerosity=2)])
     # same condition, other action
-    r1 = insert_in_population(p.arrays, parse_condition("01#", 3), 0, 99.0, 9.0, 0.9, 7.0, 42)
+    r1 = insert_in_population(p.arrays, parse_condition("01#", 3), 0, 99.0, 9.0, 0.9, 7.0, 42, 0.04)
     # other condition, same action
-    r2 = insert_in_population(p.arrays, parse_condition("011", 3), 1, 1.0, 2.0, 0.5, 3.0, 43)
+    r2 = insert_in_population(p.arrays, parse_condition("011", 3), 1, 1.0, 2.0, 0.5, 3.0, 43, 0.04)
     assert (r1, r2) == (1, 2)
     assert (p.n_macro, p.n_micro) == (3, 4)
     assert p.cond[1].tolist() == [0, 1, 2] and p.act[1] == 0

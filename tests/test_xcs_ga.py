@@ -310,7 +310,7 @@ def test_niche_mutation_keeps_the_child_matching(case, mu, seed):
     cond = np.where(case[1], DONT_CARE, x).astype(np.int8)
     before = cond.copy()
     g = ga_params(XCSConfig(mu=mu, mutate_action=False), 2)
-    action = mutate(cond, 1, x, g, new_state(seed))
+    action = mutate(cond, 1, x, g.mu, g, new_state(seed))
     assert action == 1
     assert ((cond == DONT_CARE) | (cond == x)).all()
     if mu == 1.0:  # every allele flips between '#' and the input's bit
@@ -324,7 +324,7 @@ def test_free_mutation_generalizes_specific_alleles_and_specializes_at_random(ca
     cond = np.where(case[1], DONT_CARE, x).astype(np.int8)
     before = cond.copy()
     g = ga_params(XCSConfig(mu=1.0, mutate_action=False, mutation="free"), 2)
-    assert mutate(cond, 1, x, g, new_state(seed)) == 1
+    assert mutate(cond, 1, x, g.mu, g, new_state(seed)) == 1
     assert (cond[before != DONT_CARE] == DONT_CARE).all()
     assert np.isin(cond[before == DONT_CARE], (0, 1)).all()
 
@@ -339,7 +339,7 @@ def test_free_mutation_may_leave_the_input():
 
 
 def mutate_copy(cond, x, g, seed):
-    mutate(cond, 0, x, g, new_state(seed))
+    mutate(cond, 0, x, g.mu, g, new_state(seed))
     return cond
 
 
@@ -350,7 +350,7 @@ def test_action_mutation_picks_another_valid_action():
     for seed in range(60):
         for action in range(4):
             cond = parse_condition("0#1#", 4)
-            new = mutate(cond, action, x, g, new_state(seed))
+            new = mutate(cond, action, x, g.mu, g, new_state(seed))
             assert 0 <= new < 4 and new != action
             seen.add((action, new))
     assert len(seen) == 12  # every other action is reachable from every action
@@ -359,4 +359,4 @@ def test_action_mutation_picks_another_valid_action():
 def test_action_mutation_off_keeps_action():
     g = ga_params(XCSConfig(mu=1.0, mutate_action=False), 4)
     for seed in range(10):
-        assert mutate(parse_condition("0#1#", 4), 2, bits("0110"), g, new_state(seed)) == 2
+        assert mutate(parse_condition("0#1#", 4), 2, bits("0110"), g.mu, g, new_state(seed)) == 2

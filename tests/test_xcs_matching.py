@@ -81,7 +81,9 @@ def test_match_set_agrees_with_the_conditions_at_any_length(n_inputs):
     row = expected[0]
     before = int(p.num[row])
     assert (
-        insert_in_population(p.arrays, p.cond[row].copy(), int(p.act[row]), 0.0, 0.0, 0.1, 1.0, 0)
+        insert_in_population(
+            p.arrays, p.cond[row].copy(), int(p.act[row]), 0.0, 0.0, 0.1, 1.0, 0, 0.04
+        )  # fmt: skip
         == row
     )
     assert int(p.num[row]) == before + 1
