@@ -65,6 +65,10 @@ def multiplexer(bits: Sequence[int] | np.ndarray) -> int:
     return _addressed_bit(arr.astype(np.int64), address_bits(arr.size))
 
 
+#: Problems whose bits one draw from ``np_random`` gives (see ``MultiplexerEnv``).
+DRAW_BLOCK = 256
+
+
 class MultiplexerEnv(gym.Env[np.ndarray, np.int64]):
     """The Boolean multiplexer as a one-step Gymnasium environment.
 
@@ -83,7 +87,10 @@ class MultiplexerEnv(gym.Env[np.ndarray, np.int64]):
     1000 if the action equals the addressed data bit, else 0.
 
     ## Starting State
-    Every bit uniformly random (drawn from ``self.np_random``).
+    Every bit uniformly random, drawn from ``self.np_random`` for ``DRAW_BLOCK`` problems at a
+    time (one numpy call instead of one per reset: numpy's ``Generator.integers`` costs ~4 µs
+    a call, a fifth of a learning problem's time through ``sgxcs run``). Reseeding, or
+    replacing ``np_random``, discards the block.
 
     ## Episode End
     Every episode is a single step: ``terminated`` is always True after ``step``.
@@ -105,6 +112,9 @@ class MultiplexerEnv(gym.Env[np.ndarray, np.int64]):
         self._bits: np.ndarray | None = None
         self._answer = 0
         self._last_action: int | None = None
+        self._block = np.empty((0, self.n_bits), dtype=np.int8)
+        self._block_rng: np.random.Generator | None = None
+        self._block_next = 0
 
     @property
     def answer(self) -> int:
@@ -121,7 +131,12 @@ class MultiplexerEnv(gym.Env[np.ndarray, np.int64]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        self._bits = self.np_random.integers(0, 2, size=self.n_bits, dtype=np.int8)
+        rng = self.np_random
+        if seed is not None or rng is not self._block_rng or self._block_next == DRAW_BLOCK:
+            self._block = rng.integers(0, 2, size=(DRAW_BLOCK, self.n_bits), dtype=np.int8)
+            self._block_rng, self._block_next = rng, 0
+        self._bits = self._block[self._block_next]
+        self._block_next += 1
         # once per problem; the bits are the env's own draw, so they need no checking
         self._answer = _addressed_bit(self._bits, self.k)
         self._last_action = None

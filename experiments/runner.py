@@ -39,7 +39,7 @@ from .metrics import headline
 COLUMNS = ("problem", "mode", "steps", "reward", "optimal", "macro", "micro", "signals")
 
 
-@dataclass
+@dataclass(slots=True)
 class Trial:
     """One problem's outcome: a row of trials.csv."""
 
@@ -108,7 +108,7 @@ def run_problem(
     success = bool(terminated and info.get("success", False))
     optimal = int(success and optimal_steps is not None and steps <= optimal_steps)
     task = agent.task_model
-    signals = teacher.signals_given if teacher else 0
+    signals = teacher.signals_given if teacher is not None else 0
     return Trial(problem, "explore" if explore else "exploit", steps, total, optimal,
                  int(task.size()), _micro(task), signals)  # fmt: skip
 
@@ -197,9 +197,10 @@ def _execute(config, seed, run: Run, out: Path | None, progress, on_trial) -> di
     start = time.perf_counter()
     try:
         for trial in iterate(config, seed, run):
-            trials.append(dict(zip(COLUMNS, trial.row())))
+            row = trial.row()
+            trials.append(dict(zip(COLUMNS, row)))
             if writer is not None:
-                writer.writerow(trial.row())
+                writer.writerow(row)
             if on_trial is not None:
                 on_trial(trial)
             if bar is not None:

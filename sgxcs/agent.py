@@ -229,9 +229,11 @@ class SociallyGuidedAgent:
         if self._action is None:
             raise RuntimeError("feedback() before step()")
         if learn:  # line 15 (``ga`` passed only when off, so a model without it still works)
-            options = {} if ga else {"ga": False}
-            self.task_model.learn(self._t_state, self._action, reward, next_task_state, done,
-                                  **options)  # fmt: skip
+            if ga:
+                self.task_model.learn(self._t_state, self._action, reward, next_task_state, done)
+            else:
+                self.task_model.learn(self._t_state, self._action, reward, next_task_state, done,
+                                      ga=False)  # fmt: skip
             if self._s_state is not None:  # lines 17-18
                 if done:
                     self._terminal.add((np.asarray(self._s_state).tobytes(), self._action))

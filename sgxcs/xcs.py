@@ -441,7 +441,9 @@ class XCS:
         problem (``done``) [A] moves toward ``reward`` now; otherwise it becomes [A]-1, updated
         toward ``reward + γ max PA(next_state)`` by the next step (see the class docstring).
         ``ga``: the GA may run in [A] (False: the update-only exploit learning of xcsf)."""
-        x = self._state(state)
+        chosen = self._chosen
+        # the state of the last act was checked there (the common case: learn follows act)
+        x = state if chosen is not None and state is chosen[0] else self._state(state)
         a = self._action(action)
         r = bounded_reward(reward)
         nx = None if done else self._state(next_state) if next_state is not None else None
@@ -450,7 +452,6 @@ class XCS:
         if self._pending is not None:
             self._flush()
         self.time += 1
-        chosen = self._chosen
         self._chosen = None
         if (
             chosen is not None

@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from envs.multiplexer import MultiplexerEnv, address_bits, multiplexer
+from envs.multiplexer import DRAW_BLOCK, MultiplexerEnv, address_bits, multiplexer
 
 
 @pytest.mark.parametrize(
@@ -96,3 +96,29 @@ def test_bad_action_and_render():
     with pytest.raises(ValueError, match="action=2"):
         env.step(2)
     assert isinstance(env.render(), str)
+
+
+def test_bits_come_in_blocks_of_the_envs_own_draws():
+    env = MultiplexerEnv(11)
+    first = [env.reset(seed=3)[0]] + [env.reset()[0] for _ in range(2 * DRAW_BLOCK + 5)]
+    # the first block is one draw of the freshly seeded generator
+    rng = np.random.default_rng(3)
+    block = rng.integers(0, 2, size=(DRAW_BLOCK, 11), dtype=np.int8)
+    assert np.array_equal(np.array(first[:DRAW_BLOCK]), block)
+    # the next block is that generator's next draw
+    assert np.array_equal(np.array(first[DRAW_BLOCK : 2 * DRAW_BLOCK]),
+                          rng.integers(0, 2, size=(DRAW_BLOCK, 11), dtype=np.int8))  # fmt: skip
+    # reseeding starts over; every returned array is the caller's own
+    again = [env.reset(seed=3)[0]] + [env.reset()[0] for _ in range(2 * DRAW_BLOCK + 5)]
+    assert all(np.array_equal(a, b) for a, b in zip(first, again))
+    again[1][:] = 9
+    assert env.reset(seed=3)[0].tolist() == first[0].tolist()
+    assert 0.45 < np.array(first).mean() < 0.55
+
+
+def test_a_replaced_generator_discards_the_block():
+    env = MultiplexerEnv(6)
+    env.reset(seed=1)
+    env.np_random = np.random.default_rng(7)
+    expected = np.random.default_rng(7).integers(0, 2, size=(DRAW_BLOCK, 6), dtype=np.int8)[0]
+    assert env.reset()[0].tolist() == expected.tolist()
