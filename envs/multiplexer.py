@@ -45,6 +45,13 @@ def _addressed_bit(bits: np.ndarray, k: int) -> int:
     return int(bits[k + address])
 
 
+def _addressed_bits(block: np.ndarray, k: int) -> list[int]:
+    """``_addressed_bit`` of every row of a block of valid bit strings, at once."""
+    weights = 1 << np.arange(k - 1, -1, -1, dtype=np.int64)
+    address = block[:, :k].astype(np.int64) @ weights
+    return block[np.arange(block.shape[0]), k + address].tolist()
+
+
 def multiplexer(bits: Sequence[int] | np.ndarray) -> int:
     """The multiplexer function: the data bit addressed by the address bits.
 
@@ -113,6 +120,7 @@ class MultiplexerEnv(gym.Env[np.ndarray, np.int64]):
         self._answer = 0
         self._last_action: int | None = None
         self._block = np.empty((0, self.n_bits), dtype=np.int8)
+        self._block_answers: list[int] = []
         self._block_rng: np.random.Generator | None = None
         self._block_next = 0
 
@@ -134,11 +142,12 @@ class MultiplexerEnv(gym.Env[np.ndarray, np.int64]):
         rng = self.np_random
         if seed is not None or rng is not self._block_rng or self._block_next == DRAW_BLOCK:
             self._block = rng.integers(0, 2, size=(DRAW_BLOCK, self.n_bits), dtype=np.int8)
+            # once per block; the bits are the env's own draw, so they need no checking
+            self._block_answers = _addressed_bits(self._block, self.k)
             self._block_rng, self._block_next = rng, 0
         self._bits = self._block[self._block_next]
+        self._answer = self._block_answers[self._block_next]
         self._block_next += 1
-        # once per problem; the bits are the env's own draw, so they need no checking
-        self._answer = _addressed_bit(self._bits, self.k)
         self._last_action = None
         return self._bits.copy(), {"optimal_steps": 1}
 

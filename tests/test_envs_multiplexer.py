@@ -83,7 +83,7 @@ def test_rewards_and_one_step_episodes():
 def test_the_envs_answer_is_the_multiplexer_of_its_bits(n_bits):
     env = MultiplexerEnv(n_bits)
     env.reset(seed=5)
-    for _ in range(200):
+    for _ in range(2 * DRAW_BLOCK + 3):  # across blocks (their answers are computed at once)
         obs, _ = env.reset()
         assert env.answer == multiplexer(obs)
         _, reward, *_ = env.step(env.answer)
