@@ -54,8 +54,8 @@ class XCSConfig:
     #: that looks accurate absorb the specific rules of its set before the payoff has reached it,
     #: and the greedy policy then loops (Maze4, exploit problems learning nothing, mean steps
     #: of the last 1000, median of seeds 1-5: 3.53 without it, 4.39 with it; Woods2 1.674 /
-    #: 1.697), while the multiplexers learn as fast or faster without it (explore problems to
-    #: the 1000-streak: mux6 2438 / 2341, mux11 6988 / 8500, mux20 28431 / 29567).
+    #: 1.697), while on the multiplexers neither is clearly ahead (explore problems to the
+    #: 1000-streak, without / with: mux6 2581 / 2887, mux11 7852 / 7325, mux20 28431 / 29567).
     do_action_set_subsumption: bool = False
     #: "roulette" (Butz & Wilson) or "tournament" (Butz, Sastry & Goldberg 2003).
     selection: str = "roulette"
@@ -65,7 +65,7 @@ class XCSConfig:
     #: "uniform", "one_point" or "two_point" (Butz & Wilson) crossover of the two children's
     #: conditions. Uniform (xcsf's) by default: the multiplexers' address and data bits lie far
     #: apart, which two-point crossover rarely recombines (explore problems to the 1000-streak,
-    #: median of seeds 1-5, uniform / two-point: mux6 2438 / 3038, mux11 6988 / 8679, mux20
+    #: median of seeds 1-5, uniform / two-point: mux6 2581 / 3366, mux11 7852 / 10543, mux20
     #: 28431 / 36573; the mazes are the same within 0.02 steps).
     crossover: str = "uniform"
     #: Action mutation (a mutated action becomes a uniformly chosen other action).
@@ -77,7 +77,11 @@ class XCSConfig:
     #: Self-adaptive mutation (xcsf's ternary conditions): every classifier carries its own μ,
     #: uniform in [0.0005, 1) when covered; a GA child inherits its parent's, multiplied by
     #: exp(N(0, 1)) and clamped to [0.0005, 1], and mutates its alleles and action at that rate
-    #: (xcsf adapts a second rate for the action). Off: every child mutates at ``mu``.
+    #: (xcsf adapts a second rate for the action). Off: every child mutates at ``mu``, the
+    #: default: it speeds up mux6 but slows mux11 and mux20 far more (explore problems to the
+    #: 1000-streak, median of seeds 1-20, on / off: mux6 2204 / 2559, mux11 11734 / 7956;
+    #: seeds 1-5: mux20 35196 / 28431; the mazes within 0.03 steps). xcsf, which has it, shows
+    #: the same pattern (README, "Speed and the classic benchmarks").
     self_adaptive_mutation: bool = False
     #: Who may subsume a GA child: its "parents" (Butz & Wilson 2001), or, when neither parent
     #: does, also a random member of [A] that could and is more general ("action_set", xcsf).
@@ -85,8 +89,8 @@ class XCSConfig:
     #: A crossed child's prediction: the "mean" of its parents' (Butz & Wilson 2001) or its own
     #: "parent"'s (xcsf), the default: with ``error_update="old_prediction"`` a child's first
     #: error is |P - p| of the p it was born with, and the mean of an accurate and an
-    #: overgeneral parent makes an accurate child look inaccurate (parent / mean: mux6 2438 /
-    #: 2808, mux11 6988 / 7985, mux20 28431 / 28939).
+    #: overgeneral parent makes an accurate child look inaccurate (parent / mean: mux6 2581 /
+    #: 2802, mux11 7852 / 8270, mux20 28431 / 28939).
     child_prediction: str = "parent"
     #: "new_prediction": ε updated with the already-updated p (Butz & Wilson 2001);
     #: "old_prediction": ε updated before p (Wilson 1995, XCSJava, xcsf), the default. With the
@@ -96,7 +100,7 @@ class XCSConfig:
     #: (seed 2) 360-510 overgeneral rules look accurate (ε < ε0) through the first 20000
     #: explore problems against 60-160, and the optimal population [O] is complete after 42500
     #: explore problems against never in 50000. Explore problems to the 1000-streak, median of
-    #: seeds 1-5, old / new: mux6 2438 / 2543, mux11 6988 / 9027, mux20 28431 / 47864 (the
+    #: seeds 1-5, old / new: mux6 2581 / 3026, mux11 7852 / 8585, mux20 28431 / 47864 (the
     #: mazes are the same within 0.03 steps).
     error_update: str = "old_prediction"
     #: A GA child's fitness is its parents' (micro) fitness times this (Butz & Wilson: 0.1).
