@@ -6,10 +6,11 @@ moves the last live row into its place, so the live rows stay contiguous.
 
 The compiled routines take the population as one named tuple of its columns (``Population.arrays``,
 a ``Columns``), so they read ``P.pred`` or ``P.num`` by name. ``meta`` holds ``[n_macro, n_micro,
-version, next_uid]``: ``version`` grows whenever rows are added, removed or moved (row index sets
-such as [M] are stale after that), and every macro-classifier gets a unique id ``uid`` when it is
-created, so a set kept across steps (the previous action set [A]-1) can follow its members through
-deletions and moves.
+version, next_uid, set_version, set_size]``: ``version`` grows whenever rows are added, removed or
+moved (row index sets such as [M] are stale after that), and every macro-classifier gets a unique
+id ``uid`` when it is created, so a set kept across steps (the previous action set [A]-1) can
+follow its members through deletions and moves; the last two remember the action set formed last
+(``remember_set``, ``member_rows``).
 
 Matching reads a packed copy of the conditions kept beside them: per 64 inputs, a ``care`` word
 (1 where the allele is specific) and a ``value`` word (the specific bits), so a row matches x when
@@ -25,9 +26,12 @@ from numba import njit
 
 DONT_CARE = 2
 META_MACRO, META_MICRO, META_VERSION, META_NEXT_UID = 0, 1, 2, 3
+#: ``meta`` slots of the remembered action set (``remember_set``): the version it was formed at,
+#: and its size.
+META_SET_VERSION, META_SET_SIZE = 4, 5
 #: The rows of ``Population.floats`` and ``Population.ints`` (see ``columns``).
 FLOAT_COLUMNS = ("pred", "err", "fit", "aset", "mu")
-INT_COLUMNS = ("act", "exp", "ts", "num", "uid")
+INT_COLUMNS = ("act", "exp", "ts", "num", "uid", "set_rows")
 
 
 class Columns(NamedTuple):
@@ -42,11 +46,12 @@ class Columns(NamedTuple):
     exp: np.ndarray  # int64: experience
     ts: np.ndarray  # int64: time stamp of the last GA in an action set holding it
     num: np.ndarray  # int64: numerosity
-    meta: np.ndarray  # int64 [4]: n_macro, n_micro, version, next_uid
+    meta: np.ndarray  # int64 [6]: n_macro, n_micro, version, next_uid, set_version, set_size
     care: np.ndarray  # uint64 [capacity, words]: 1 where the allele is specific
     value: np.ndarray  # uint64 [capacity, words]: the specific bits
     uid: np.ndarray  # int64: unique id of the macro-classifier
     mu: np.ndarray  # float64: mutation rate μ it was born with; its GA children inherit it
+    set_rows: np.ndarray  # int64: the rows of the last action set formed (not a column)
 
 
 class Population:
@@ -64,14 +69,16 @@ class Population:
         self.floats = np.zeros((len(FLOAT_COLUMNS), capacity), dtype=np.float64)
         self.ints = np.zeros((len(INT_COLUMNS), capacity), dtype=np.int64)
         self.pred, self.err, self.fit, self.aset, self.mu = self.floats
-        self.act, self.exp, self.ts, self.num, self.uid = self.ints
-        self.meta = np.zeros(4, dtype=np.int64)
+        self.act, self.exp, self.ts, self.num, self.uid, self.set_rows = self.ints
+        self.meta = np.zeros(6, dtype=np.int64)
+        self.meta[META_SET_VERSION] = -1  # no set remembered
         words = (n_inputs + 63) // 64
         self.care = np.zeros((capacity, words), dtype=np.uint64)
         self.value = np.zeros((capacity, words), dtype=np.uint64)
         self.arrays = Columns(
             self.cond, self.act, self.pred, self.err, self.fit, self.aset,
             self.exp, self.ts, self.num, self.meta, self.care, self.value, self.uid, self.mu,
+            self.set_rows,
         )  # fmt: skip
         #: The blocks as a plain tuple: what Python passes to the compiled entry points (numba
         #: types a named tuple argument through a slow path, ~3 µs more per call), which name
@@ -124,7 +131,7 @@ def columns(T) -> Columns:
     of its rows of floats (``FLOAT_COLUMNS``) and of ints (``INT_COLUMNS``)."""
     cond, f, i, meta, care, value = T
     return Columns(cond, i[0], f[0], f[1], f[2], f[3], i[1], i[2], i[3], meta, care, value, i[4],
-                   f[4])  # fmt: skip
+                   f[4], i[5])  # fmt: skip
 
 
 @njit(cache=True)
@@ -306,3 +313,28 @@ def rows_of(P, uids: np.ndarray) -> np.ndarray:
             out[k] = i
             k += 1
     return out[:k]
+
+
+@njit(cache=True)
+def remember_set(P, rows: np.ndarray, version: int) -> None:
+    """Remember the rows of the action set just formed, at population ``version``, so that its
+    update can skip ``rows_of`` when nothing moved in between (``member_rows``)."""
+    k = rows.shape[0]
+    P.set_rows[:k] = rows
+    P.meta[META_SET_SIZE] = k
+    P.meta[META_SET_VERSION] = version
+
+
+@njit(cache=True)
+def member_rows(P, uids: np.ndarray) -> np.ndarray:
+    """``rows_of(P, uids)``, taken from the remembered set when ``uids`` are its members and no
+    row was added, removed or moved since it was formed (the common case: a single-step
+    problem's [A] between ``act`` and ``learn``)."""
+    k = P.meta[META_SET_SIZE]
+    if P.meta[META_SET_VERSION] == P.meta[META_VERSION] and k == uids.shape[0]:
+        rows = P.set_rows[:k]
+        for j in range(k):
+            if P.uid[rows[j]] != uids[j]:
+                return rows_of(P, uids)
+        return rows.copy()
+    return rows_of(P, uids)

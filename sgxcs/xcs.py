@@ -39,6 +39,8 @@ from .population import (
     append,
     columns,
     match_set,
+    member_rows,
+    remember_set,
     rows_of,
 )
 from .protocols import Prediction
@@ -230,8 +232,8 @@ def update_members(T, uids, x, target, t, ua, ga, rng, experience, do_as_sub, do
     tuple and the parameters as float arrays, and name them first (``columns``, ``ga_from``,
     ``update_from``, ``cover_from``): numba types named-tuple arguments slowly."""
     P, u, g = columns(T), update_from(ua), ga_from(ga)
-    return update_action_set(P, rows_of(P, uids), x, target, t, u, g, rng, experience, do_as_sub,
-                             do_ga)  # fmt: skip
+    return update_action_set(P, member_rows(P, uids), x, target, t, u, g, rng, experience,
+                             do_as_sub, do_ga)  # fmt: skip
 
 
 @njit(cache=True)
@@ -247,11 +249,14 @@ def act_step(T, x, t, mna, ca, ga, ua, rng, explore, prev_uids, prev_x, prev_rew
     mset = generate_match_set(P, x, t, mna, n_actions, cover, g, rng)
     system, _, support = prediction_array(P, mset, n_actions, False)
     action = select_action(system, support, explore, rng)
-    aset_uids = P.uid[action_set(P, mset, action)].copy()
+    aset = action_set(P, mset, action)
+    version = P.meta[META_VERSION]
+    aset_uids = P.uid[aset].copy()
     if prev_uids.shape[0] > 0:
         target = prev_reward + gamma * max_of(system, support)
-        update_action_set(P, rows_of(P, prev_uids), prev_x, target, t, u, g, rng, True,
+        update_action_set(P, member_rows(P, prev_uids), prev_x, target, t, u, g, rng, True,
                           do_as_sub, prev_ga)  # fmt: skip
+    remember_set(P, aset, version)  # stale (and unused) if the update above moved rows
     return action, aset_uids
 
 
@@ -260,7 +265,9 @@ def covered_action_set(T, x, action, t, mna, ca, ga, rng):
     """[A](x, action) of a freshly generated (covered) match set, as uids."""
     P, cover, g = columns(T), cover_from(ca), ga_from(ga)
     mset = generate_match_set(P, x, t, mna, g.n_actions, cover, g, rng)
-    return P.uid[action_set(P, mset, action)].copy()
+    aset = action_set(P, mset, action)
+    remember_set(P, aset, P.meta[META_VERSION])
+    return P.uid[aset].copy()
 
 
 @njit(cache=True)
@@ -273,7 +280,7 @@ def update_previous(T, prev_uids, prev_x, prev_reward, next_x, t, mna, ca, ga, u
     mset = generate_match_set(P, next_x, t, mna, g.n_actions, cover, g, rng)
     system, _, support = prediction_array(P, mset, g.n_actions, False)
     target = prev_reward + gamma * max_of(system, support)
-    update_action_set(P, rows_of(P, prev_uids), prev_x, target, t, u, g, rng, True, do_as_sub,
+    update_action_set(P, member_rows(P, prev_uids), prev_x, target, t, u, g, rng, True, do_as_sub,
                       prev_ga)  # fmt: skip
 
 

@@ -58,3 +58,32 @@ def test_states_of_any_layout_are_made_contiguous_first(layout):
     else:
         states = [s.tolist() for s in plain]
     assert multistep_run(states, 5) == multistep_run(plain, 5)
+
+
+def test_the_remembered_action_set_is_used_only_while_it_is_valid():
+    from sgxcs.population import META_SET_VERSION, META_VERSION, member_rows, remove, rows_of
+
+    m = XCS(6, 2, XCSConfig(N=60), seed=2)
+    rng = np.random.default_rng(2)
+    hits = misses = 0
+    for _ in range(300):
+        x = rng.integers(0, 2, 6).astype(np.int8)
+        a = m.act(x, True)
+        P = m.population.arrays
+        uids = m._chosen[2]
+        rows = member_rows(P, uids)
+        assert np.array_equal(rows, rows_of(P, uids))  # the same rows, whichever way
+        if P.meta[META_SET_VERSION] == P.meta[META_VERSION]:
+            hits += 1
+        else:
+            misses += 1
+        assert len(member_rows(P, uids[:-1])) == len(uids) - 1  # another set: looked up
+        m.learn(x, a, 1000.0 * (a == x[0]), None, True)
+    assert hits > 100 and misses == 0  # single-step: nothing moves between act and learn
+    m.act(np.zeros(6, dtype=np.int8), True)
+    P, uids = m.population.arrays, m._chosen[2]
+    assert P.meta[META_SET_VERSION] == P.meta[META_VERSION]
+    remove(P, int(rows_of(P, uids)[0]))  # a member goes, the last row moves into its place
+    assert P.meta[META_SET_VERSION] != P.meta[META_VERSION]  # the remembered set is stale
+    assert np.array_equal(member_rows(P, uids), rows_of(P, uids))
+    assert len(member_rows(P, uids)) == len(uids) - 1
