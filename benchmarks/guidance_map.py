@@ -217,6 +217,8 @@ def main() -> None:
             reproduce(out / f"n{n}", specs, args.runs, problems_at(n, args.problems), 500, 500,
                       args.jobs, [f"env.n_buttons={n}"], progress=False)  # fmt: skip
     rows = collect(out, args.sizes, args.models, args.runs, args.problems)
+    if not rows:
+        raise SystemExit(f"no complete model at any of the sizes {args.sizes} in {out}")
     write_text_atomic(out / "map.md", table(rows))
     write_text_atomic(out / "map.json", json.dumps(rows, indent=1))
     figure(rows, out / "map.png")
