@@ -41,6 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from experiments import bench  # noqa: E402
 from experiments import config as cfg  # noqa: E402
+from experiments.bench.learning import streak  # noqa: E402  (the learning bench's criterion)
 
 REWARD = 1000.0
 
@@ -121,16 +122,6 @@ def trace_line(model, explore: int, outcomes: list[int]) -> str:
     return (f"explore {explore:6d}  accuracy {acc:.3f}  macro {n:5d}  [O] {optimal:3d}/"
             f"{2 ** (k + 2)}  overgeneral micro {og_micro:5d}  overgeneral with ε<ε0 {og_acc:4d}"
             f"  young fitness share {young_f / total_f if total_f else 0:.3f}{wrong}")  # fmt: skip
-
-
-def streak(outcomes: list[int], window: int = 1000) -> int | None:
-    """Explore problems done when the last ``window`` exploit problems were first all correct."""
-    run = 0
-    for j, ok in enumerate(outcomes):
-        run = run + 1 if ok else 0
-        if run >= window:
-            return j + 1
-    return None
 
 
 class Watch:
