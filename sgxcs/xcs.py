@@ -76,6 +76,15 @@ class _Compiled:
         return self.call(*args)
 
 
+def _interrupted(error: SystemError) -> BaseException:
+    """The Ctrl-C hidden in ``error``: a SIGINT that lands inside a compiled call leaves its
+    KeyboardInterrupt set when the call returns, and Python, calling the entry point directly,
+    reports that as a SystemError caused by it (numba's dispatcher would let it surface as
+    itself). Any other SystemError is returned as it is."""
+    cause = error.__cause__
+    return cause if isinstance(cause, KeyboardInterrupt) else error
+
+
 class CoverParams(NamedTuple):
     """What COVERING gives a new classifier: P# per allele, and p_I, ε_I, F_I."""
 
@@ -407,9 +416,12 @@ class XCS:
         """The prediction array of ``state`` from the classifiers that match it now: a query,
         it changes nothing (no covering; an action no classifier advocates has no support)."""
         x = self._state(state)
-        system, confident, support, experience, error = _PREDICT_STATE.call(
-            self.population.packed, x, self.n_actions, self._micro
-        )
+        try:
+            system, confident, support, experience, error = _PREDICT_STATE.call(
+                self.population.packed, x, self.n_actions, self._micro
+            )
+        except SystemError as e:
+            raise _interrupted(e) from None
         return Prediction(system, confident, support, experience, error)
 
     def act(self, state: Any, explore: bool) -> int:
@@ -424,12 +436,16 @@ class XCS:
         prev_uids, prev_x, prev_r, prev_ga = (
             (prev[0], prev[1], prev[2], prev[4]) if prev is not None else (_NO_UIDS, x, 0.0, False)
         )
-        action, uids = _ACT_STEP.call(
-            self.population.packed, x, self.time, self._mna, self._cover, self._g, self._u,
-            self.rng, bool(explore), prev_uids, prev_x, prev_r, self._gamma, prev_ga,
-            self._do_as_sub,
-        )  # fmt: skip
-        self._pending = None
+        self._pending = None  # consumed by the call (so an interrupted call leaves no double
+        self._chosen = None  # update behind), and [A] known only once it returns
+        try:
+            action, uids = _ACT_STEP.call(
+                self.population.packed, x, self.time, self._mna, self._cover, self._g, self._u,
+                self.rng, bool(explore), prev_uids, prev_x, prev_r, self._gamma, prev_ga,
+                self._do_as_sub,
+            )  # fmt: skip
+        except SystemError as e:
+            raise _interrupted(e) from None
         self._chosen = (x, int(action), uids)
         return int(action)
 
@@ -467,15 +483,21 @@ class XCS:
         ):
             uids = chosen[2]
         else:
-            uids = _COVERED_ACTION_SET.call(
-                self.population.packed, x, a, self.time, self._mna, self._cover, self._g,
-                self.rng,
-            )  # fmt: skip
+            try:
+                uids = _COVERED_ACTION_SET.call(
+                    self.population.packed, x, a, self.time, self._mna, self._cover, self._g,
+                    self.rng,
+                )  # fmt: skip
+            except SystemError as e:
+                raise _interrupted(e) from None
         if done:
-            _UPDATE_MEMBERS.call(
-                self.population.packed, uids, x, r, self.time, self._u, self._g, self.rng, True,
-                self._do_as_sub, bool(ga),
-            )  # fmt: skip
+            try:
+                _UPDATE_MEMBERS.call(
+                    self.population.packed, uids, x, r, self.time, self._u, self._g, self.rng, True,
+                    self._do_as_sub, bool(ga),
+                )  # fmt: skip
+            except SystemError as e:
+                raise _interrupted(e) from None
         else:
             self._pending = (uids, x, r, nx, bool(ga))
 
@@ -483,10 +505,13 @@ class XCS:
         """Make the pending [A]-1 update with a fresh [M] of the state it awaits."""
         uids, prev_x, r, nx, ga = self._pending
         self._pending = None
-        _UPDATE_PREVIOUS.call(
-            self.population.packed, uids, prev_x, r, nx, self.time, self._mna, self._cover,
-            self._g, self._u, self.rng, self._gamma, ga, self._do_as_sub,
-        )  # fmt: skip
+        try:
+            _UPDATE_PREVIOUS.call(
+                self.population.packed, uids, prev_x, r, nx, self.time, self._mna, self._cover,
+                self._g, self._u, self.rng, self._gamma, ga, self._do_as_sub,
+            )  # fmt: skip
+        except SystemError as e:
+            raise _interrupted(e) from None
 
     def learn_target(
         self,
@@ -541,11 +566,14 @@ class XCS:
         w = finite(weight, "weight")
         if not 0.0 < w <= 1.0:
             raise ValueError(f"weight={weight!r}: expected a factor in (0, 1]")
-        _UPDATE_EACH.call(
-            self.population.packed, x, targets, mask, self.time, self._mna, self._cover,
-            self._u, self._g, self.rng, bool(experience), self._do_as_sub and bool(experience),
-            bool(ga), w,
-        )  # fmt: skip
+        try:
+            _UPDATE_EACH.call(
+                self.population.packed, x, targets, mask, self.time, self._mna, self._cover,
+                self._u, self._g, self.rng, bool(experience), self._do_as_sub and bool(experience),
+                bool(ga), w,
+            )  # fmt: skip
+        except SystemError as e:
+            raise _interrupted(e) from None
 
     def size(self) -> int:
         """Number of macro-classifiers."""

@@ -87,3 +87,14 @@ def test_the_remembered_action_set_is_used_only_while_it_is_valid():
     assert P.meta[META_SET_VERSION] != P.meta[META_VERSION]  # the remembered set is stale
     assert np.array_equal(member_rows(P, uids), rows_of(P, uids))
     assert len(member_rows(P, uids)) == len(uids) - 1
+
+
+def test_a_ctrl_c_inside_a_compiled_call_surfaces_as_itself():
+    # Python reports a KeyboardInterrupt left set by a directly called entry point as a
+    # SystemError caused by it (tests/test_cli_interrupt.py sends real SIGINTs)
+    stop = KeyboardInterrupt()
+    wrapped = SystemError("returned a result with an exception set")
+    wrapped.__cause__ = stop
+    assert xcs_module._interrupted(wrapped) is stop
+    other = SystemError("something else")
+    assert xcs_module._interrupted(other) is other
