@@ -59,7 +59,8 @@ class _Compiled:
     a tenth of a mux6 learning problem). ``call`` resolves the compiled code once, for the types
     of its first call's arguments, which every later call repeats: the columns' dtypes are
     fixed, a state is always a C-contiguous, aligned, writeable int8 vector (``XCS._state``),
-    and scalars are passed as ``int``, ``float`` and ``bool``."""
+    and scalars are passed as ``int``, ``float`` and ``bool``. A Ctrl-C during the call
+    surfaces as the KeyboardInterrupt it is (``_interrupted``)."""
 
     __slots__ = ("dispatcher", "call")
 
@@ -72,8 +73,16 @@ class _Compiled:
         sig = tuple(d.typeof_pyval(a) for a in args)
         if sig not in d.overloads:
             d.compile(sig)
-        self.call = d.overloads[sig].entry_point
-        return self.call(*args)
+        entry = d.overloads[sig].entry_point
+
+        def call(*args):
+            try:
+                return entry(*args)
+            except SystemError as e:
+                raise _interrupted(e) from None
+
+        self.call = call
+        return call(*args)
 
 
 def _interrupted(error: SystemError) -> BaseException:
@@ -416,12 +425,9 @@ class XCS:
         """The prediction array of ``state`` from the classifiers that match it now: a query,
         it changes nothing (no covering; an action no classifier advocates has no support)."""
         x = self._state(state)
-        try:
-            system, confident, support, experience, error = _PREDICT_STATE.call(
-                self.population.packed, x, self.n_actions, self._micro
-            )
-        except SystemError as e:
-            raise _interrupted(e) from None
+        system, confident, support, experience, error = _PREDICT_STATE.call(
+            self.population.packed, x, self.n_actions, self._micro
+        )
         return Prediction(system, confident, support, experience, error)
 
     def act(self, state: Any, explore: bool) -> int:
@@ -438,14 +444,11 @@ class XCS:
         )
         self._pending = None  # consumed by the call (so an interrupted call leaves no double
         self._chosen = None  # update behind), and [A] known only once it returns
-        try:
-            action, uids = _ACT_STEP.call(
-                self.population.packed, x, self.time, self._mna, self._cover, self._g, self._u,
-                self.rng, bool(explore), prev_uids, prev_x, prev_r, self._gamma, prev_ga,
-                self._do_as_sub,
-            )  # fmt: skip
-        except SystemError as e:
-            raise _interrupted(e) from None
+        action, uids = _ACT_STEP.call(
+            self.population.packed, x, self.time, self._mna, self._cover, self._g, self._u,
+            self.rng, bool(explore), prev_uids, prev_x, prev_r, self._gamma, prev_ga,
+            self._do_as_sub,
+        )  # fmt: skip
         self._chosen = (x, int(action), uids)
         return int(action)
 
@@ -483,21 +486,15 @@ class XCS:
         ):
             uids = chosen[2]
         else:
-            try:
-                uids = _COVERED_ACTION_SET.call(
-                    self.population.packed, x, a, self.time, self._mna, self._cover, self._g,
-                    self.rng,
-                )  # fmt: skip
-            except SystemError as e:
-                raise _interrupted(e) from None
+            uids = _COVERED_ACTION_SET.call(
+                self.population.packed, x, a, self.time, self._mna, self._cover, self._g,
+                self.rng,
+            )  # fmt: skip
         if done:
-            try:
-                _UPDATE_MEMBERS.call(
-                    self.population.packed, uids, x, r, self.time, self._u, self._g, self.rng, True,
-                    self._do_as_sub, bool(ga),
-                )  # fmt: skip
-            except SystemError as e:
-                raise _interrupted(e) from None
+            _UPDATE_MEMBERS.call(
+                self.population.packed, uids, x, r, self.time, self._u, self._g, self.rng, True,
+                self._do_as_sub, bool(ga),
+            )  # fmt: skip
         else:
             self._pending = (uids, x, r, nx, bool(ga))
 
@@ -505,13 +502,10 @@ class XCS:
         """Make the pending [A]-1 update with a fresh [M] of the state it awaits."""
         uids, prev_x, r, nx, ga = self._pending
         self._pending = None
-        try:
-            _UPDATE_PREVIOUS.call(
-                self.population.packed, uids, prev_x, r, nx, self.time, self._mna, self._cover,
-                self._g, self._u, self.rng, self._gamma, ga, self._do_as_sub,
-            )  # fmt: skip
-        except SystemError as e:
-            raise _interrupted(e) from None
+        _UPDATE_PREVIOUS.call(
+            self.population.packed, uids, prev_x, r, nx, self.time, self._mna, self._cover,
+            self._g, self._u, self.rng, self._gamma, ga, self._do_as_sub,
+        )  # fmt: skip
 
     def learn_target(
         self,
@@ -566,14 +560,11 @@ class XCS:
         w = finite(weight, "weight")
         if not 0.0 < w <= 1.0:
             raise ValueError(f"weight={weight!r}: expected a factor in (0, 1]")
-        try:
-            _UPDATE_EACH.call(
-                self.population.packed, x, targets, mask, self.time, self._mna, self._cover,
-                self._u, self._g, self.rng, bool(experience), self._do_as_sub and bool(experience),
-                bool(ga), w,
-            )  # fmt: skip
-        except SystemError as e:
-            raise _interrupted(e) from None
+        _UPDATE_EACH.call(
+            self.population.packed, x, targets, mask, self.time, self._mna, self._cover,
+            self._u, self._g, self.rng, bool(experience), self._do_as_sub and bool(experience),
+            bool(ga), w,
+        )  # fmt: skip
 
     def size(self) -> int:
         """Number of macro-classifiers."""
