@@ -37,16 +37,8 @@ def address_bits(n_bits: int) -> int:
     return k
 
 
-def _addressed_bit(bits: np.ndarray, k: int) -> int:
-    """The multiplexer of ``bits`` known to be k + 2**k valid bits (the env's own draw)."""
-    address = 0
-    for bit in bits[:k].tolist():
-        address = (address << 1) | bit
-    return int(bits[k + address])
-
-
 def _addressed_bits(block: np.ndarray, k: int) -> list[int]:
-    """``_addressed_bit`` of every row of a block of valid bit strings, at once."""
+    """The multiplexer of every row of a 2-D block of rows known to be k + 2**k valid bits."""
     weights = 1 << np.arange(k - 1, -1, -1, dtype=np.int64)
     address = block[:, :k].astype(np.int64) @ weights
     return block[np.arange(block.shape[0]), k + address].tolist()
@@ -69,7 +61,7 @@ def multiplexer(bits: Sequence[int] | np.ndarray) -> int:
         or not np.array_equal(arr, arr.astype(np.int8))
     ):
         raise ValueError(f"bits must contain only 0 and 1, got {arr.tolist()}")
-    return _addressed_bit(arr.astype(np.int64), address_bits(arr.size))
+    return int(_addressed_bits(arr.astype(np.int64)[None, :], address_bits(arr.size))[0])
 
 
 #: Problems whose bits one draw from ``np_random`` gives (see ``MultiplexerEnv``).

@@ -24,6 +24,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .config import XCSConfig
+
 DONT_CARE = 2
 META_MACRO, META_MICRO, META_VERSION, META_NEXT_UID = 0, 1, 2, 3
 #: ``meta`` slots of the remembered action set (``remember_set``): the version it was formed at,
@@ -104,10 +106,11 @@ class Population:
     def add(
         self, condition: np.ndarray, action: int, prediction: float, error: float,
         fitness: float, aset: float = 1.0, experience: int = 0, timestamp: int = 0,
-        numerosity: int = 1, uid: int | None = None, mutation_rate: float = 0.04,
+        numerosity: int = 1, uid: int | None = None, mutation_rate: float = XCSConfig.mu,
     ) -> int:  # fmt: skip
         """Append one macro-classifier as it is (no merging); returns its row. ``uid``: its id
-        (a restored classifier keeps its own; ids must be unique); None: the next free id."""
+        (a restored classifier keeps its own; ids must be unique); None: the next free id.
+        ``mutation_rate``: its μ (default: the default config's)."""
         if self.n_macro >= self.capacity:
             raise RuntimeError(f"population capacity {self.capacity} exceeded")
         cond = np.asarray(condition, dtype=np.int8)

@@ -24,8 +24,9 @@ FORMAT = "sgxcs.xcs"
 #: version 1 files (no uids) still load, their classifiers numbered in file order.
 FORMAT_VERSION = 2
 
-#: One classifier as ``Population.add`` takes it: condition, action, prediction, error, fitness,
-#: action-set size, experience, time stamp, numerosity.
+#: One saved classifier: condition, action, prediction, error, fitness, action-set size,
+#: experience, time stamp, numerosity (``Population.add``'s first nine arguments), and its
+#: mutation rate (None in files written before it was saved).
 Row = tuple[np.ndarray, int, float, float, float, float, int, int, int, float | None]
 
 
