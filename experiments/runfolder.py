@@ -22,6 +22,25 @@ LOCK = ".lock"
 SUMMARY = "summary.json"
 TRIALS = "trials.csv"
 PARTIAL = "trials.csv.partial"
+MARK = ".sgxcs.json"
+
+# What a folder is, by the kind its writer marked it with; folders written before the mark
+# existed are known by the file each kind writes (checked in this order).
+KINDS = ("study", "reproduction", "teaching session", "run")
+_SIGNS = (
+    ("study", "sweep.json"),
+    ("reproduction", "reproduction.json"),
+    ("teaching session", "session.json"),
+    ("run", SUMMARY),
+    ("run", TRIALS),
+    ("run", PARTIAL),
+)
+_COMMANDS = {
+    "study": "sgxcs sweep",
+    "reproduction": "sgxcs reproduce / compare",
+    "teaching session": "sgxcs teach",
+    "run": "sgxcs run",
+}
 
 
 @contextlib.contextmanager
@@ -46,6 +65,78 @@ def locked(path: Path, block: bool = True):
         yield
     finally:
         os.close(fd)
+
+
+def kind_of(folder: Path) -> tuple[str | None, str | None]:
+    """What ``folder`` holds: ``(kind, part_of)``, from its mark (``part_of``: the folder of
+    the study or reproduction that owns it, relative to it), else from the files a kind writes;
+    ``(None, None)`` for a folder no sgxcs command has written. A mark that is not ours is
+    refused naming it."""
+    folder = Path(folder)
+    path = folder / MARK
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        text = None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: unreadable ({e}); expected an sgxcs folder mark") from e
+    if text is not None:
+        try:
+            mark = json.loads(text)
+        except json.JSONDecodeError:
+            mark = None
+        if (
+            not isinstance(mark, dict)
+            or mark.get("kind") not in KINDS
+            or not isinstance(mark.get("part_of"), str | None)
+        ):
+            raise ValueError(
+                f"{path}: not an sgxcs folder mark (expected {{\"kind\": one of {list(KINDS)}, "
+                f"\"part_of\": a folder or null}}); remove it if the folder is yours"
+            )
+        return mark["kind"], mark["part_of"]
+    for kind, name in _SIGNS:
+        if (folder / name).exists():
+            return kind, None
+    return None, None
+
+
+def claim(folder: Path, kind: str, part_of: Path | None = None) -> None:
+    """Mark ``folder`` as a ``kind`` folder (owned by the study or reproduction in ``part_of``,
+    when given), or refuse it, naming what it holds, when it holds another kind or belongs to
+    another owner. Call it while holding the folder's lock, before any other write."""
+    if kind not in KINDS:
+        raise ValueError(f"folder kind {kind!r}: expected one of {list(KINDS)}")
+    folder = Path(folder)
+    found, owner = kind_of(folder)
+    want = None if part_of is None else os.path.relpath(Path(part_of), folder)
+    if found is not None and found != kind:
+        raise ValueError(
+            f"{folder}: holds a {found} (written by {_COMMANDS[found]}), not a {kind}; "
+            "choose another --out or remove that folder"
+        )
+    if found is not None and owner != want:
+        whose = (
+            f"the {_owner_kind(folder, owner)} in {os.path.normpath(folder / owner)}"
+            if owner
+            else "no study (it was written on its own)"
+        )
+        raise ValueError(
+            f"{folder}: this {kind} belongs to {whose}; choose another --out or remove that folder"
+        )
+    if (folder / MARK).exists() and found == kind:
+        return
+    from sgxcs.files import write_json_atomic
+
+    write_json_atomic(folder / MARK, {"kind": kind, "part_of": want})
+
+
+def _owner_kind(folder: Path, owner: str) -> str:
+    with contextlib.suppress(ValueError):
+        found, _ = kind_of(folder / owner)
+        if found is not None:
+            return found
+    return "study"
 
 
 def prepare(folder: Path, what: str = "--out") -> Path:

@@ -206,6 +206,7 @@ def _execute(config, seed, run: Run, out: Path | None, progress, on_trial) -> di
         write(",".join(COLUMNS) + "\n")
     bar = _progress(config, seed, progress)
     start = time.perf_counter()
+    interrupted = False
     try:
         for trial in iterate(config, seed, run):
             trials.append(trial)
@@ -217,7 +218,7 @@ def _execute(config, seed, run: Run, out: Path | None, progress, on_trial) -> di
                 bar.update(1)
         wall = time.perf_counter() - start
     except KeyboardInterrupt:
-        raise Interrupted(partial, len(trials)) from None
+        interrupted = True
     finally:
         if bar is not None:
             bar.close()
@@ -225,6 +226,9 @@ def _execute(config, seed, run: Run, out: Path | None, progress, on_trial) -> di
             f.flush()
             os.fsync(f.fileno())
             f.close()
+    if interrupted:
+        # the count is the file's, whichever statement the interrupt landed on
+        raise Interrupted(partial, _whole_rows(partial) if partial else len(trials))
     summary = make_summary(config, seed, trials, wall, run)
     if out is not None:
         models = save_models(run, out)
@@ -233,6 +237,17 @@ def _execute(config, seed, run: Run, out: Path | None, progress, on_trial) -> di
         os.replace(partial, out / runfolder.TRIALS)
         write_text_atomic(out / runfolder.SUMMARY, json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _whole_rows(partial: Path) -> int:
+    """The rows kept in an interrupted run's ``partial`` file, cut back to its last whole line
+    (an interrupt may land between a Trial and its line, or inside a write)."""
+    data = partial.read_bytes()
+    whole = data[: data.rfind(b"\n") + 1]
+    if len(whole) != len(data):
+        with open(partial, "r+b") as f:
+            f.truncate(len(whole))
+    return max(whole.count(b"\n") - 1, 0)
 
 
 def save_models(run: Run, out: Path) -> list[Path]:
