@@ -14,6 +14,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 
 import envs  # noqa: F401  (registers the sgxcs/ environments)
 from envs import BinaryEncoder
@@ -64,8 +65,10 @@ def build_counts(params: dict[str, Any], n_inputs: int, n_signals: int, seed: in
     return CountContingency()
 
 
-def _load(registry: dict[str, str], name: str, what: str) -> Callable:
-    if name not in registry:
+def _load(registry: dict[str, str], name: Any, what: str) -> Callable:
+    """The builder ``registry`` names ``name`` by: a name from data is only ever a key of the
+    registry, never a module to import (anything else is refused, listing the names)."""
+    if not isinstance(name, str) or name not in registry:
         raise ValueError(f"{what}={name!r}: expected one of {sorted(registry)}")
     module, func = registry[name].split(":")
     return getattr(importlib.import_module(module), func)
@@ -92,13 +95,48 @@ def _keywords(creator: Any) -> set[str] | None:
     return {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
 
 
+def _built_in(spec: EnvSpec) -> bool:
+    """Whether ``spec`` is one of gymnasium's own envs (its entry point lives in gymnasium)."""
+    entry = spec.entry_point
+    module = entry if isinstance(entry, str) else getattr(entry, "__module__", None) or ""
+    return module.split(".")[0].split(":")[0] == "gymnasium"
+
+
+def known_env_ids() -> list[str]:
+    """The registered ids worth listing in a refusal: the sgxcs/ envs and any a user registered
+    (gymnasium's own built-in ids are only counted)."""
+    return sorted(i for i, s in gym.registry.items() if not _built_in(s))
+
+
+def env_spec(env_id: Any, what: str = "run.env") -> EnvSpec:
+    """The registered spec of ``env_id``, looked up in ``gymnasium.envs.registry`` only.
+
+    Data never names code: gymnasium would import the module of a ``"module:Name-v0"`` id, so
+    such an id, a non-string or an unregistered id is refused (naming it, listing the known ids)
+    and nothing is imported. A user's own env registers itself (``gymnasium.register``) and is
+    named by its id.
+    """
+    if isinstance(env_id, str) and ":" not in env_id and env_id in gym.registry:
+        return gym.registry[env_id]
+    known = known_env_ids()
+    others = len(gym.registry) - len(known)
+    why = (" (a 'module:' prefix would import that module: data never names code; import or "
+           "register the env first and give its id)") if isinstance(env_id, str) and ":" in env_id \
+        else ""  # fmt: skip
+    raise ValueError(
+        f"{what}={env_id!r}: not a registered env id{why}; expected one of {known} "
+        f"or one of gymnasium's {others} built-in ids (gymnasium.pprint_registry())"
+    )
+
+
 def make_env(env_id: str, options: dict[str, Any]) -> gym.Env:
-    """``gymnasium.make(env_id, **options)``; an unknown id, an option the env does not take
-    or a value of the wrong type is refused naming it (``run.env``, ``env.KEY``)."""
+    """``gymnasium.make`` of ``env_id``'s registered spec with ``options``; an unknown or
+    ``module:`` id (:func:`env_spec`), an option the env does not take or a value of the wrong
+    type is refused naming it (``run.env``, ``env.KEY``)."""
     from gymnasium.envs.registration import load_env_creator
 
+    spec = env_spec(env_id)
     try:
-        spec = gym.spec(env_id)
         entry = spec.entry_point
         creator = load_env_creator(entry) if isinstance(entry, str) else entry
     except (gym.error.Error, ImportError, AttributeError) as e:
@@ -120,7 +158,7 @@ def make_env(env_id: str, options: dict[str, Any]) -> gym.Env:
                 f"env.render_mode={options['render_mode']!r}: expected one of {modes} for {env_id}"
             )
     try:
-        return gym.make(env_id, **options)
+        return gym.make(spec, **options)  # the spec, not the id: gymnasium looks nothing up
     except gym.error.Error as e:
         raise ValueError(f"run.env={env_id!r}: {e}") from None
     except TypeError as e:  # a value of a type the env cannot take

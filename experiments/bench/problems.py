@@ -82,11 +82,11 @@ def task_seed(seed: int) -> int:
 
 
 def make_env(config: dict[str, Any]):
-    import gymnasium as gym
+    """The config's env, unwrapped, built as ``sgxcs run`` builds it (its id resolved against
+    the registry only: :func:`experiments.build.make_env`)."""
+    from ..build import make_env as build_env
 
-    import envs  # noqa: F401  (registers the sgxcs/ environments)
-
-    return gym.make(config["run"]["env"], **config.get("env", {})).unwrapped
+    return build_env(config["run"]["env"], dict(config.get("env", {}))).unwrapped
 
 
 def mux_task(config: dict[str, Any], n_problems: int, seed: int) -> MuxTask:

@@ -30,7 +30,7 @@ from envs.signals import NOD, SHAKE, Signal
 from envs.teacher import BaseTeacher
 from sgxcs.xcs import warm_up
 
-from ..build import Run, build
+from ..build import Run, build, make_env
 from ..metrics import convergence_problem
 from ..runner import Trial, iterate
 from .folder import SessionFolder, replay_config, trial_line
@@ -62,7 +62,7 @@ def check_config(config: dict[str, Any]) -> int:
     """The button count of ``config``'s task; ValueError for a config the page cannot teach
     (it needs the button task and a social model)."""
     env = config["run"]["env"]
-    probe = gym.make(env, **config.get("env", {}))
+    probe = make_env(env, dict(config.get("env", {})))  # the id resolved, nothing imported
     try:
         if not hasattr(probe.unwrapped, "button_of"):
             raise ValueError(
