@@ -49,10 +49,54 @@ def _child(request: dict) -> None:
         os._exit(int(code) & 0xFF)
 
 
+def _read(path: str) -> str:
+    try:
+        with open(path, errors="replace") as f:
+            return f.read()
+    except FileNotFoundError:
+        return ""
+
+
+class Sandbox:
+    """The test side: start this file as a process, then ``run(argv, folder)`` a command line
+    in a forked child (its stdout and stderr go to files in ``folder``); ``interrupt_on``: send
+    the child SIGINT once its stdout holds that text."""
+
+    def __init__(self, timeout: float) -> None:
+        import subprocess
+
+        self.timeout = timeout
+        self.proc = subprocess.Popen(
+            [sys.executable, __file__], cwd=Path(__file__).resolve().parents[1], text=True,
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+        )  # fmt: skip
+        assert json.loads(self.proc.stdout.readline()) == {"ready": True}
+
+    def run(self, argv: list[str], folder: Path, interrupt_on: str | None = None) -> dict:
+        request = {"argv": argv, "stdout": str(folder / "stdout"),
+                   "stderr": str(folder / "stderr"), "timeout": self.timeout,
+                   "interrupt_on": interrupt_on}  # fmt: skip
+        self.proc.stdin.write(json.dumps(request) + "\n")
+        self.proc.stdin.flush()
+        reply = json.loads(self.proc.stdout.readline())
+        reply["stdout"] = _read(request["stdout"])
+        reply["stderr"] = _read(request["stderr"])
+        return reply
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        self.proc.wait(timeout=30)
+
+
 def _serve() -> None:
     import experiments.cli  # noqa: F401  (warm: imported once, shared by every child)
+    import experiments.diagnose  # noqa: F401
     import experiments.reproduce  # noqa: F401
     import experiments.runner  # noqa: F401
+    import experiments.sweep.driver  # noqa: F401
+
+    with contextlib.suppress(ImportError):
+        import experiments.teach.server  # noqa: F401  (aiohttp)
 
     with contextlib.suppress(ImportError):
         import neural.contingency  # noqa: F401
@@ -68,7 +112,8 @@ def _serve() -> None:
         pid = os.fork()
         if pid == 0:
             _child(request)
-        rc, timed_out = None, False
+        rc, timed_out, interrupted = None, False, False
+        cue = request.get("interrupt_on")
         while True:
             done, status = os.waitpid(pid, os.WNOHANG)
             if done:
@@ -79,8 +124,12 @@ def _serve() -> None:
                 os.waitpid(pid, 0)
                 timed_out = True
                 break
+            if cue and not interrupted and cue in _read(request["stdout"]):
+                os.kill(pid, signal.SIGINT)  # Ctrl-C, as a person ends `sgxcs teach`
+                interrupted = True
             time.sleep(0.005)
-        reply = {"rc": rc, "timed_out": timed_out, "seconds": time.monotonic() - start}
+        reply = {"rc": rc, "timed_out": timed_out, "interrupted": interrupted,
+                 "seconds": time.monotonic() - start}  # fmt: skip
         print(json.dumps(reply), flush=True)
 
 

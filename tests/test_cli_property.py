@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import pytest
+from cli_sandbox import Sandbox
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -77,25 +76,9 @@ CONFIG_FILES = st.lists(TOML_LINES, max_size=12).map(lambda lines: "\n".join(lin
 
 @pytest.fixture(scope="module")
 def sandbox():
-    proc = subprocess.Popen(
-        [sys.executable, str(HERE / "cli_sandbox.py")], cwd=HERE.parent, text=True,
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-    )  # fmt: skip
-    assert json.loads(proc.stdout.readline()) == {"ready": True}
-
-    def run(argv: list[str], folder: Path) -> dict:
-        request = {"argv": argv, "stdout": str(folder / "stdout"),
-                   "stderr": str(folder / "stderr"), "timeout": TIMEOUT_S}  # fmt: skip
-        proc.stdin.write(json.dumps(request) + "\n")
-        proc.stdin.flush()
-        reply = json.loads(proc.stdout.readline())
-        reply["stdout"] = (folder / "stdout").read_text(errors="replace")
-        reply["stderr"] = (folder / "stderr").read_text(errors="replace")
-        return reply
-
-    yield run
-    proc.stdin.close()
-    proc.wait(timeout=30)
+    box = Sandbox(TIMEOUT_S)
+    yield box.run
+    box.close()
 
 
 @settings(
