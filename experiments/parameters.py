@@ -54,12 +54,11 @@ def xcs_params(section: dict[str, Any]) -> XCSConfig | None:
 
 
 def max_steps(config: dict[str, Any]) -> int | None:
+    """The registered step limit of the config's env (looked up in the registry only)."""
     try:
-        import gymnasium
+        from .build import env_spec
 
-        import envs  # noqa: F401  (registers the sgxcs/ environments)
-
-        return gymnasium.spec(config["run"]["env"]).max_episode_steps
+        return env_spec(config["run"]["env"]).max_episode_steps
     except Exception:  # noqa: BLE001 - a missing spec only leaves the cell empty
         return None
 

@@ -15,6 +15,44 @@ from typing import Any
 #: largest value (3.4e38, the neural models) and far below float64's (1.8e308, XCS and the
 #: Q-table), so no prediction, error or squared TD error can overflow to inf and turn NaN.
 REWARD_LIMIT = 1e15
+#: Largest magnitude of a learned value a loaded file may hold (a prediction, an error, a
+#: Q-value): the return of 1e4 rewards at ``REWARD_LIMIT`` (the bound reasoned with above).
+VALUE_LIMIT = 1e19
+#: Largest counter a loaded file may hold (a model's time, a classifier's experience, time stamp
+#: or uid, a count of updates): exact in float64 and far below int64's 2**63, so compiled code
+#: can keep counting from it for ~10**15 more steps without overflowing.
+COUNT_LIMIT = 2**53
+
+
+def shown(value: Any, limit: int = 80) -> str:
+    """``repr(value)`` for a message, cut to ``limit`` characters (a hand-edited file may hold a
+    huge or deeply nested value, whose whole repr would flood the one-line error)."""
+    try:
+        text = repr(value)
+    except RecursionError:
+        text = f"<a deeply nested {type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def count(value: Any, what: str, minimum: int = 0) -> int:
+    """``value`` as an int in ``minimum .. COUNT_LIMIT`` (a counter read from a file), else
+    ValueError naming ``what`` and the range."""
+    n = integer(value, what, minimum)
+    if n > COUNT_LIMIT:
+        raise ValueError(f"{what}={shown(value)} is out of range; expected at most 2**53")
+    return n
+
+
+def bounded(value: Any, what: str, low: float, high: float) -> float:
+    """``value`` as a float in ``[low, high]`` (a real number, not a bool or a string: a value
+    read from a file), else ValueError naming ``what`` and the range."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    v = float(value) if ok and (not isinstance(value, int) or abs(value) < 2**1000) else math.nan
+    if not low <= v <= high:
+        raise ValueError(
+            f"{what}={shown(value)} is invalid; expected a real number in [{low:g}, {high:g}]"
+        )
+    return v
 
 
 def finite(value: Any, what: str) -> float:
@@ -49,16 +87,16 @@ def integer(value: Any, what: str, minimum: int | None = None) -> int:
     strings are not), at least ``minimum`` when given; else ValueError naming ``what``."""
     expected = "an integer" if minimum is None else f"an integer >= {minimum}"
     if isinstance(value, bool):
-        raise ValueError(f"{what}={value!r} is invalid; expected {expected}")
+        raise ValueError(f"{what}={shown(value)} is invalid; expected {expected}")
     if isinstance(value, float) and math.isfinite(value) and value.is_integer():
         n = int(value)
     else:
         try:
             n = operator.index(value)
         except TypeError:
-            raise ValueError(f"{what}={value!r} is invalid; expected {expected}") from None
+            raise ValueError(f"{what}={shown(value)} is invalid; expected {expected}") from None
     if minimum is not None and n < minimum:
-        raise ValueError(f"{what}={value!r} is invalid; expected {expected}")
+        raise ValueError(f"{what}={shown(value)} is invalid; expected {expected}")
     return n
 
 

@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from .checks import REWARD_LIMIT, known_fields
+from .checks import COUNT_LIMIT, REWARD_LIMIT, known_fields
 
 SELECTIONS = ("roulette", "tournament")
 CROSSOVERS = ("uniform", "one_point", "two_point")
@@ -201,6 +201,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     },
 }
 
+#: Largest N: the population's arrays are allocated for N classifiers up front (~100 bytes
+#: each and more with many inputs), so a larger N is a typo or a hostile file, not a model.
+N_LIMIT = 10_000_000
+
 #: Smallest τ: a tournament of a one-classifier action set takes 1/τ rounds on average.
 MIN_TOURNAMENT = 0.01
 
@@ -235,16 +239,17 @@ def _validate(c: XCSConfig) -> None:
     for key in _NONNEGATIVE:
         if getattr(c, key) < 0:
             raise bad(key, getattr(c, key), "a number >= 0")
-    if isinstance(c.N, bool) or not isinstance(c.N, int) or c.N < 1:
-        raise bad("N", c.N, "a positive integer")
+    if isinstance(c.N, bool) or not isinstance(c.N, int) or not 1 <= c.N <= N_LIMIT:
+        raise bad("N", c.N, f"a positive integer at most {N_LIMIT:,}")
     for key in ("theta_del", "theta_sub"):
         v = getattr(c, key)
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise bad(key, v, "an integer >= 0")
+        if isinstance(v, bool) or not isinstance(v, int) or v > COUNT_LIMIT:
+            raise bad(key, v, "an integer in 0..2**53")
     if c.theta_mna is not None and (
-        isinstance(c.theta_mna, bool) or not isinstance(c.theta_mna, int) or c.theta_mna < 1
-    ):
-        raise bad("theta_mna", c.theta_mna, "None or a positive integer")
+        isinstance(c.theta_mna, bool) or not isinstance(c.theta_mna, int)
+        or not 1 <= c.theta_mna <= COUNT_LIMIT
+    ):  # fmt: skip
+        raise bad("theta_mna", c.theta_mna, "None or an integer in 1..2**53")
     if not MIN_TOURNAMENT <= c.tournament_size <= 1.0:
         raise bad(
             "tournament_size",

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .checks import integer
+from .checks import COUNT_LIMIT, VALUE_LIMIT, bounded_reward, count, integer, shown
 from .config import XCSConfig
 from .population import DONT_CARE
 from .random import state_from_list
@@ -58,7 +58,9 @@ def read_json(path: str | Path, what: str = "sgxcs XCS file") -> Any:
     path = Path(path)
     try:
         return json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+    except RecursionError:  # json recurses once per nesting level of [ or {
+        raise ValueError(f"{path}: not a readable {what} (nested too deeply)") from None
+    except (OSError, UnicodeDecodeError, ValueError) as e:  # ValueError: also a 5000-digit int
         raise ValueError(f"{path}: not a readable {what} ({e})") from e
 
 
@@ -85,37 +87,54 @@ def xcs_header(data: Any, source: str) -> tuple[int, int, XCSConfig]:
 
 def _condition(text: Any, n_inputs: int) -> np.ndarray:
     if not isinstance(text, str) or len(text) != n_inputs or set(text) - set("01#"):
-        raise ValueError(f"condition {text!r}: expected {n_inputs} symbols of '0', '1', '#'")
+        raise ValueError(
+            f"condition {shown(text)}: expected {n_inputs} symbols of '0', '1', '#'"
+        )
     return np.array([DONT_CARE if c == "#" else int(c) for c in text], dtype=np.int8)
 
 
-def _number(row: dict, key: str, low: float | None = None, strict: bool = False) -> float:
+def _bits(text: Any, n_inputs: int) -> np.ndarray:
+    """A saved state ('0110') as an int8 bit vector; refuses a wrong length or symbol."""
+    if not isinstance(text, str) or len(text) != n_inputs or set(text) - set("01"):
+        raise ValueError(f"state {shown(text)}: expected {n_inputs} bits '0'/'1'")
+    return np.array([int(c) for c in text], dtype=np.int8)
+
+
+def _number(
+    row: dict, key: str, low: float = -VALUE_LIMIT, strict: bool = False,
+    high: float = VALUE_LIMIT,
+) -> float:  # fmt: skip
+    """``row[key]``, a finite number in ``[low, high]`` (``(low, high]`` when ``strict``): the
+    upper bound keeps every later sum and square of the model finite."""
     v = row[key]
     if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ValueError(f"{key} {v!r} is invalid: expected a finite number")
-    if low is not None and (v <= low if strict else v < low):
-        raise ValueError(
-            f"{key} {v!r} is invalid: expected a number {'>' if strict else '>='} {low:g}"
-        )
+        raise ValueError(f"{key} {shown(v)} is invalid: expected a finite number")
+    if (v <= low if strict else v < low) or v > high:
+        bracket = "(" if strict else "["
+        raise ValueError(f"{key} {shown(v)} is invalid: expected a number in {bracket}{low:g}, "
+                         f"{high:g}]")  # fmt: skip
     return float(v)
 
 
 def _int(row: dict, key: str, low: int) -> int:
     v = row[key]
     try:
-        return integer(v, key, low)
+        return count(v, key, low)
     except ValueError:
-        raise ValueError(f"{key} {v!r} is invalid: expected an integer >= {low}") from None
+        raise ValueError(
+            f"{key} {shown(v)} is invalid: expected an integer in {low}..2**53"
+        ) from None
 
 
-def classifier(row: Any, n_inputs: int, n_actions: int, time: int) -> Row:
+def classifier(row: Any, n_inputs: int, n_actions: int, time: int, n: int = COUNT_LIMIT) -> Row:
     """One saved classifier, every field checked: a condition over ``n_inputs`` symbols, an
-    action in range, a finite prediction, error >= 0, fitness >= 0, action-set size > 0, integer
-    experience >= 0, time stamp in 0..time, numerosity >= 1 (``2.7`` is refused) and, when
-    given, a mutation rate in [0, 1] (None when absent: files before it load with the config's
-    μ)."""
+    action in range, a prediction of magnitude at most VALUE_LIMIT, error in [0, VALUE_LIMIT],
+    fitness in [0, n], action-set size in (0, n] (``n``: the population size N), integer
+    experience in 0..2**53, time stamp in 0..time, numerosity in 1..n (``2.7`` is refused) and,
+    when given, a mutation rate in [0, 1] (None when absent: files before it load with the
+    config's μ)."""
     if not isinstance(row, dict):
-        raise ValueError(f"{row!r}: expected a table of fields")
+        raise ValueError(f"{shown(row)}: expected a table of fields")
     try:
         cond = _condition(row["condition"], n_inputs)
         action = _int(row, "action", 0)
@@ -123,13 +142,15 @@ def classifier(row: Any, n_inputs: int, n_actions: int, time: int) -> Row:
             raise ValueError(f"action {action} out of range 0..{n_actions - 1}")
         prediction = _number(row, "prediction")
         error = _number(row, "error", 0.0)
-        fitness = _number(row, "fitness", 0.0)
-        aset = _number(row, "action_set_size", 0.0, strict=True)
+        fitness = _number(row, "fitness", 0.0, high=n)
+        aset = _number(row, "action_set_size", 0.0, strict=True, high=n)
         experience = _int(row, "experience", 0)
         stamp = _int(row, "time_stamp", 0)
         if stamp > time:
             raise ValueError(f"time_stamp={stamp} is after the model's time {time}")
         numerosity = _int(row, "numerosity", 1)
+        if numerosity > n:
+            raise ValueError(f"numerosity={numerosity} exceeds N={n}")
         rate = _number(row, "mutation_rate", 0.0) if "mutation_rate" in row else None
         if rate is not None and rate > 1.0:
             raise ValueError(f"mutation_rate={rate!r} is invalid: expected a probability in [0, 1]")
@@ -158,7 +179,7 @@ def xcs_state(
             raise fail(f"{key}={data.get(key)!r} does not match this model's {mine}")
     _, _, config = xcs_header(data, source)
     try:
-        time = integer(data["time"], "time", 0)
+        time = count(data["time"], "time", 0)
         rng = state_from_list(data["rng"])
         rows = data["classifiers"]
     except KeyError as e:
@@ -174,13 +195,13 @@ def xcs_state(
     micro = 0
     for k, row in enumerate(rows):
         try:
-            parsed = classifier(row, n_inputs, n_actions, time)
+            parsed = classifier(row, n_inputs, n_actions, time, config.N)
         except ValueError as e:
             raise fail(f"classifier {k}: {e}") from e
         key = (parsed[0].tobytes(), parsed[1])
         if key in seen:
             raise fail(
-                f"classifiers {seen[key]} and {k} have the same condition {row['condition']!r} "
+                f"classifiers {seen[key]} and {k} have the same condition {row['condition']} "
                 f"and action {parsed[1]}; expected one macro-classifier per condition and action"
             )
         seen[key] = k
@@ -198,7 +219,7 @@ def _uids(data: dict, rows: list, fail) -> tuple[list[int], int]:
     uids = []
     for k, r in enumerate(rows):
         try:
-            uids.append(integer(r["uid"], "uid", 0))
+            uids.append(count(r["uid"], "uid", 0))
         except ValueError as e:
             raise fail(f"classifier {k}: {e}") from e
     if len(set(uids)) != len(uids):
@@ -206,7 +227,43 @@ def _uids(data: dict, rows: list, fail) -> tuple[list[int], int]:
     next_uid = data.get("next_uid")
     lowest = max(uids) + 1 if uids else 0
     try:
-        next_uid = integer(next_uid, "next_uid", lowest)
+        next_uid = count(next_uid, "next_uid", lowest)
     except ValueError as e:
         raise fail(f"{e} (above every classifier's uid)") from e
     return uids, next_uid
+
+
+def _uid_list(values: Any, next_uid: int, what: str) -> np.ndarray:
+    """A saved action set: a list of distinct uids below ``next_uid`` (ids handed out so far)."""
+    if not isinstance(values, list):
+        raise ValueError(f"{what} {shown(values)}: expected a list of classifier uids")
+    uids = [count(v, f"{what}[{i}]") for i, v in enumerate(values)]
+    if any(u >= next_uid for u in uids) or len(set(uids)) != len(uids):
+        raise ValueError(
+            f"{what} {shown(values)}: expected distinct uids below next_uid={next_uid}"
+        )
+    return np.array(uids, dtype=np.int64)
+
+
+def xcs_sets(data: dict, n_inputs: int, n_actions: int, next_uid: int) -> tuple[Any, Any]:
+    """The saved [A] of the last act (``chosen``: state, action, uids) and the pending [A]-1
+    (``pending``: uids, state, reward, next state, ga), each None when absent; every field
+    checked (a reward as ``learn`` would take it, uids handed out already)."""
+    c, p = data.get("chosen"), data.get("pending")
+    chosen = pending = None
+    if c is not None:
+        if not isinstance(c, dict):
+            raise ValueError(f"chosen {shown(c)}: expected a table (state, action, uids)")
+        action = integer(c["action"], "chosen action", 0)
+        if action >= n_actions:
+            raise ValueError(f"chosen action {action} out of range 0..{n_actions - 1}")
+        chosen = (_bits(c["state"], n_inputs), action, _uid_list(c["uids"], next_uid, "uids"))
+    if p is not None:
+        if not isinstance(p, dict):
+            raise ValueError(f"pending {shown(p)}: expected a table (uids, state, reward, ...)")
+        if not isinstance(p["ga"], bool):
+            raise ValueError(f"ga={shown(p['ga'])}; expected true or false")
+        pending = (_uid_list(p["uids"], next_uid, "uids"), _bits(p["state"], n_inputs),
+                   bounded_reward(p["reward"], "pending reward"),
+                   _bits(p["next_state"], n_inputs), p["ga"])  # fmt: skip
+    return chosen, pending
