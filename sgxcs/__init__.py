@@ -17,8 +17,8 @@ drop_stale_cache()
 
 _LAZY = {
     "XCS": "sgxcs.xcs",
-    "Rule": "sgxcs.xcs",
-    "format_rules": "sgxcs.xcs",
+    "Rule": "sgxcs.rules",
+    "format_rules": "sgxcs.rules",
     "XCSConfig": "sgxcs.config",
     "Prediction": "sgxcs.protocols",
     "Model": "sgxcs.protocols",

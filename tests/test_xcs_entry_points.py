@@ -1,14 +1,14 @@
-"""The compiled entry points called past numba's dispatcher (``sgxcs.xcs._Compiled``) give the
+"""The compiled entry points called past numba's dispatcher (``sgxcs.cycle._Compiled``) give the
 same models as the dispatcher, whatever the layout of the states passed in."""
 
 import numpy as np
 import pytest
 
-from sgxcs import xcs as xcs_module
+from sgxcs import cycle
 from sgxcs.config import XCSConfig
 from sgxcs.xcs import XCS
 
-ENTRY_POINTS = [v for v in vars(xcs_module).values() if isinstance(v, xcs_module._Compiled)]
+ENTRY_POINTS = [v for v in vars(cycle).values() if isinstance(v, cycle._Compiled)]
 
 
 def multistep_run(states: list[np.ndarray], seed: int) -> dict:
@@ -95,6 +95,6 @@ def test_a_ctrl_c_inside_a_compiled_call_surfaces_as_itself():
     stop = KeyboardInterrupt()
     wrapped = SystemError("returned a result with an exception set")
     wrapped.__cause__ = stop
-    assert xcs_module._interrupted(wrapped) is stop
+    assert cycle._interrupted(wrapped) is stop
     other = SystemError("something else")
-    assert xcs_module._interrupted(other) is other
+    assert cycle._interrupted(other) is other

@@ -7,6 +7,7 @@ from xcs_helpers import bits, cl
 from xcs_helpers import population as _population
 
 from sgxcs.config import XCSConfig
+from sgxcs.cycle import CoverParams, generate_match_set, prediction_array
 from sgxcs.ga import ga_params
 from sgxcs.population import (
     DONT_CARE,
@@ -17,7 +18,7 @@ from sgxcs.population import (
     remove,
 )
 from sgxcs.random import new_state
-from sgxcs.xcs import XCS, CoverParams, generate_match_set, parse_condition, prediction_array
+from sgxcs.xcs import XCS, parse_condition
 
 
 def population(rows, n_inputs=4, n_actions=3, capacity=32):
