@@ -233,11 +233,16 @@ def draw(out: Path, runs: dict[int, list[dict]], title: str) -> None:
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
     from . import config as cfg
+    from . import runfolder
+    from .cli import check_seed
 
     config = cfg.load(args.config, args.set)
     if args.every < 1:
         raise ValueError(f"--every {args.every}: expected a positive number of problems")
     out = Path(args.out) if args.out else Path("results") / "diagnose" / config["run"]["name"]
+    runfolder.check_output_folder(out, "--out")  # before the work, not after it
+    for seed in args.seeds:
+        check_seed(seed, "--seeds")
     runs: dict[int, list[dict]] = {}
     table = []
     for seed in args.seeds:

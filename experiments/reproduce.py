@@ -73,8 +73,11 @@ def _limit_torch_threads() -> None:
         torch.set_num_threads(1)
 
 
-def run_one(config: dict[str, Any], seed: int, out: str, worker: bool = True) -> dict[str, Any]:
-    """Run ``config`` with ``seed`` into ``out`` unless it is already complete there.
+def run_one(
+    config: dict[str, Any], seed: int, out: str, worker: bool = True, root: str | None = None
+) -> dict[str, Any]:
+    """Run ``config`` with ``seed`` into ``out`` unless it is already complete there; ``root``:
+    the reproduction the run belongs to (its folder's mark says so).
 
     ``worker``: this is a worker process of a pool, where torch (if a model imported it) gets
     one thread, as the runs share the CPUs."""
@@ -96,7 +99,8 @@ def run_one(config: dict[str, Any], seed: int, out: str, worker: bool = True) ->
         _limit_torch_threads()
     # execute locks the folder (waiting for another writer), checks it again and runs
     summary = execute(config, seed, folder, progress=False, on_trial=on_trial, wait=True,
-                      replace=True, log=lambda message: None)  # fmt: skip
+                      replace=True, log=lambda message: None,
+                      part_of=None if root is None else Path(root))  # fmt: skip
     return {"skipped": not ran[0], "wall_s": summary["wall_s"]}
 
 
@@ -114,12 +118,10 @@ def run_all(
     for m in models:
         for seed in seeds:
             d = results.run_dir(root, m.key, seed)
-            check = runfolder.verify(d, m.config, seed)
+            check = runfolder.resume_check(d, m.config, seed)
             if check.status == "ok":
                 skipped += 1
                 continue
-            if check.status == "bad":
-                print(f"sgxcs: {check.why}; redoing the run", file=sys.stderr, flush=True)
             pending.append((m, seed, d))
     pending.sort(key=lambda t: -_cost(t[0]))  # stable: model order, then seed order
     jobs = max(1, min(jobs, len(pending))) if pending else jobs
@@ -142,13 +144,13 @@ def run_all(
     try:
         if jobs == 1 or not pending:
             for m, seed, d in pending:
-                finished(m, seed, run_one(m.config, seed, str(d), worker=False))
+                finished(m, seed, run_one(m.config, seed, str(d), False, str(root)))
         else:
             ctx = get_context("spawn")
             with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker,
                                      initargs=(os.getpid(),)) as pool:  # fmt: skip
                 futures = {
-                    pool.submit(run_one, m.config, seed, str(d)): (m, seed)
+                    pool.submit(run_one, m.config, seed, str(d), True, str(root)): (m, seed)
                     for m, seed, d in pending
                 }
                 try:
@@ -193,6 +195,7 @@ def redraw(
 
     root = Path(root)
     manifest = results.read_manifest(root)
+    stored = read_timing(root) if timing is None else None  # every check before any write
     window = manifest["window"] if window is None else window
     smooth = manifest["smooth"] if smooth is None else smooth
     for name, v in (("window", window), ("smooth", smooth)):
@@ -206,13 +209,10 @@ def redraw(
     write_text_atomic(root / "summary.json", json.dumps(summary, indent=2) + "\n")
     figures.draw_all(root, results.models_of(manifest), runs, summary, smooth)
     write_text_atomic(root / table2.TABLE2, table2_text)
-    times = None
+    times = stored
     if timing is not None:
         times = timing()
         write_text_atomic(root / TIMING, json.dumps(times, indent=2) + "\n")
-    else:
-        with contextlib.suppress(FileNotFoundError, json.JSONDecodeError):
-            times = json.loads((root / TIMING).read_text())
     text = report.write_report(root, manifest, summary, times, table2_text)
     write_text_atomic(root / report.REPORT, text)
     return summary
@@ -220,23 +220,50 @@ def redraw(
 
 def previous_invocations(root: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
     """The timings of the earlier `sgxcs reproduce` calls into ``root`` for the same manifest
-    (a reproduction resumed after a kill, or rerun), oldest first; none for another manifest."""
+    (a reproduction resumed after a kill, or rerun), oldest first; none for another manifest.
+    A ``timing.json`` that is not what a reproduction writes is refused naming the field."""
     try:
         if results.read_manifest(root) != json.loads(json.dumps(manifest)):
             return []
-        return list(json.loads((root / TIMING).read_text())["invocations"])
-    except (FileNotFoundError, ValueError, KeyError, TypeError):
-        return []
+    except (FileNotFoundError, ValueError):
+        return []  # no reproduction there yet, or a manifest the new one replaces
+    times = read_timing(root)
+    return list(times["invocations"]) if times is not None else []
+
+
+def read_timing(root: Path) -> dict[str, Any] | None:
+    """The reproduction's ``timing.json`` (None when there is none), every field the report
+    uses checked: a value out of type, missing or not finite is refused naming the file and
+    the field."""
+    path = Path(root) / TIMING
+    times = runfolder.read_record(path)
+    if times is None:
+        return None
+    runfolder.need(times, "cpus", "count", path)
+    for key in ("run_time_sum_s", "slowest_run_s"):
+        runfolder.need(times, key, "seconds", path)
+    for k, t in enumerate(runfolder.need(times, "invocations", "list", path)):
+        where = f"invocations[{k}]."
+        if not isinstance(t, dict):
+            raise ValueError(f"{path}: invocations[{k}]={t!r:.60}; expected a table")
+        for key in ("jobs", "runs_computed", "runs_skipped"):
+            runfolder.need(t, key, "count", path, where)
+        for key in ("wall_s", "aggregate_s"):
+            runfolder.need(t, key, "seconds", path, where)
+        load = runfolder.need(t, "load_average", "list", path, where)
+        if len(load) != 2 or not all(runfolder.is_number(x) for x in load):
+            raise ValueError(f"{path}: {where}load_average={load!r}; expected two numbers")
+    return times
 
 
 def run_time_sum(root: Path, manifest: dict[str, Any]) -> tuple[float, float]:
-    """Sum and maximum of the run times recorded in the runs' summaries."""
+    """Sum and maximum of the run times recorded in the verified runs' summaries."""
     times = []
     for m in manifest["models"]:
         for seed in manifest["seeds"]:
-            path = results.run_dir(root, m["key"], seed) / "summary.json"
-            with contextlib.suppress(FileNotFoundError, json.JSONDecodeError, KeyError):
-                times.append(float(json.loads(path.read_text())["wall_s"]))
+            check = runfolder.verify(results.run_dir(root, m["key"], seed), m["config"], seed)
+            if check.status == "ok":
+                times.append(float(check.summary["wall_s"]))
     return sum(times), max(times, default=0.0)
 
 
@@ -251,6 +278,16 @@ def check_buildable(models: list[results.Model]) -> None:
             build(m.config, 0).env.close()
         except ValueError as e:
             raise ValueError(f"model {m.spec!r}: {e}") from None
+
+
+def check_folders(root: Path, models: list[results.Model], runs: int) -> None:
+    """Refuse, before any write, a folder that is not a reproduction (a study, a run, a
+    teaching session) or whose run folders are not its own, naming the folder."""
+    runfolder.check_output_folder(root, "--out")
+    runfolder.check_claim(root, "reproduction")
+    for m in models:
+        for seed in range(runs):
+            runfolder.check_claim(results.run_dir(root, m.key, seed), "run", root)
 
 
 def reproduce(
@@ -278,8 +315,11 @@ def reproduce(
         if not any(section in m.config for m in resolved):
             raise ValueError(f"--set {o!r}: no model has a [{section}] section")
     check_buildable(resolved)
+    check_folders(Path(out), resolved, runs)  # before the lock file is written there
     root = runfolder.prepare(Path(out), "--out")
     with locked(root / LOCK, block=False):
+        check_folders(root, resolved, runs)
+        runfolder.claim(root, "reproduction")  # the first write
         remove_stale(root)
         if (root / "configs").is_dir():
             remove_stale(root / "configs")
@@ -381,13 +421,19 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_figures(args: argparse.Namespace) -> int:
     root = Path(args.dir)
-    if (root / "sweep.json").is_file():  # a sweep's folder: its own tables and figures
-        from .sweep.command import figures
-
-        return figures(root, args)
     if not root.is_dir():
         what = "is not a folder" if root.exists() else "does not exist"
         raise ValueError(f"figures {root}: {what}; expected a folder written by sgxcs reproduce")
+    kind, _ = runfolder.kind_of(root)
+    if kind == "study":  # a sweep's folder: its own tables and figures
+        from .sweep.command import figures
+
+        return figures(root, args)
+    if kind not in ("reproduction", None):
+        raise ValueError(
+            f"figures {root}: holds a {kind}, not a study or reproduction; expected a folder "
+            "written by sgxcs reproduce, compare or sweep"
+        )
     for name in ("window", "smooth"):
         v = getattr(args, name)
         if v is not None and v < 1:

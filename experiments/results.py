@@ -199,6 +199,11 @@ def check_manifest(manifest: dict[str, Any], path: Path) -> None:
                     f"{path}: models[{k}].{field}={m.get(field, '<missing>')!r}; expected a "
                     f"{'table' if kind is dict else 'string'}"
                 )
+        if not isinstance(m["config"].get("run"), dict):
+            raise ValueError(
+                f"{path}: models[{k}].config.run={m['config'].get('run', '<missing>')!r}; "
+                "expected a table"
+            )
         key = m["key"]
         if not key or key.startswith(".") or "/" in key or "\0" in key or key in keys:
             raise ValueError(f"{path}: models[{k}].key={key!r} cannot name a folder of its own")
@@ -279,13 +284,8 @@ def load_runs(root: Path, manifest: dict[str, Any], window: int) -> dict[str, li
         out[m.key] = []
         for seed in manifest["seeds"]:
             d = run_dir(root, m.key, seed)
-            check = runfolder.verify(d, m.config, seed)
-            if check.status in ("bad", "other"):
-                raise ValueError(
-                    f"{check.why}; not trusted: `sgxcs reproduce` with the options of "
-                    f"{Path(root) / MANIFEST} redoes it"
-                )
-            if check.status == "ok":
+            redo = f"`sgxcs reproduce` with the options of {Path(root) / MANIFEST} redoes it"
+            if runfolder.trusted(d, m.config, seed, redo) is not None:
                 out[m.key].append(load_run(d, m.key, seed, window))
     return out
 

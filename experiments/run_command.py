@@ -9,14 +9,14 @@ from pathlib import Path
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from . import config as cfg
+    from . import runfolder
     from .cli import check_seed
     from .runner import execute
 
     seed = check_seed(args.seed)
     config = cfg.load(args.config, args.set)
     out = Path(args.out) if args.out else Path("results") / config["run"]["name"] / f"seed{seed}"
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: is a file; expected a folder")
+    runfolder.check_output_folder(out, "--out")
     summary = execute(config, seed, out, progress=None if not args.quiet else False)
     print(json.dumps({"out": str(out), "wall_s": summary["wall_s"],
                       "problems_per_s": summary["problems_per_s"],

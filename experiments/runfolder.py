@@ -13,6 +13,7 @@ import contextlib
 import fcntl
 import hashlib
 import json
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -97,17 +98,32 @@ def kind_of(folder: Path) -> tuple[str | None, str | None]:
         return mark["kind"], mark["part_of"]
     for kind, name in _SIGNS:
         if (folder / name).exists():
-            return kind, None
+            return kind, (_legacy_owner(folder) if kind == "run" else None)
     return None, None
 
 
-def claim(folder: Path, kind: str, part_of: Path | None = None) -> None:
-    """Mark ``folder`` as a ``kind`` folder (owned by the study or reproduction in ``part_of``,
-    when given), or refuse it, naming what it holds, when it holds another kind or belongs to
-    another owner. Call it while holding the folder's lock, before any other write."""
+def _legacy_owner(folder: Path) -> str | None:
+    """The owner of an unmarked run folder of an older sgxcs: the study or reproduction whose
+    ``runs/<name>/seed<k>`` it is (``../../..``), else None (a run of its own)."""
+    if folder.parent.parent.name != "runs" or not folder.name.startswith("seed"):
+        return None
+    root = folder.parent.parent.parent
+    with contextlib.suppress(ValueError):
+        if kind_of(root)[0] in ("study", "reproduction"):
+            return os.path.join(os.pardir, os.pardir, os.pardir)
+    return None
+
+
+def check_claim(folder: Path, kind: str, part_of: Path | None = None) -> bool:
+    """Refuse ``folder`` for a ``kind`` folder (owned by the study or reproduction in
+    ``part_of``, when given), naming what it holds, when it holds another kind or belongs to
+    another owner; nothing is written. True when the folder has no mark yet (``claim`` writes
+    it). Call it before any work, and ``claim`` again under the folder's lock."""
     if kind not in KINDS:
         raise ValueError(f"folder kind {kind!r}: expected one of {list(KINDS)}")
     folder = Path(folder)
+    if not folder.is_dir():
+        return True
     found, owner = kind_of(folder)
     want = None if part_of is None else os.path.relpath(Path(part_of), folder)
     if found is not None and found != kind:
@@ -124,11 +140,18 @@ def claim(folder: Path, kind: str, part_of: Path | None = None) -> None:
         raise ValueError(
             f"{folder}: this {kind} belongs to {whose}; choose another --out or remove that folder"
         )
-    if (folder / MARK).exists() and found == kind:
-        return
-    from sgxcs.files import write_json_atomic
+    return not (folder / MARK).exists()
 
-    write_json_atomic(folder / MARK, {"kind": kind, "part_of": want})
+
+def claim(folder: Path, kind: str, part_of: Path | None = None) -> None:
+    """Mark ``folder`` as a ``kind`` folder (owned by the study or reproduction in ``part_of``,
+    when given), or refuse it as ``check_claim`` does. Call it while holding the folder's lock,
+    before any other write."""
+    if check_claim(folder, kind, part_of):
+        from sgxcs.files import write_json_atomic
+
+        want = None if part_of is None else os.path.relpath(Path(part_of), Path(folder))
+        write_json_atomic(Path(folder) / MARK, {"kind": kind, "part_of": want})
 
 
 def _owner_kind(folder: Path, owner: str) -> str:
@@ -139,12 +162,49 @@ def _owner_kind(folder: Path, owner: str) -> str:
     return "study"
 
 
-def prepare(folder: Path, what: str = "--out") -> Path:
-    """``folder``, created if needed; one that is a file, lies under a file or cannot be
-    written is refused naming ``what`` (the option that gave it)."""
+def _nearest(path: Path) -> Path:
+    """``path`` or its nearest ancestor that exists (where a new file or folder would go)."""
+    path = Path(os.path.abspath(path))
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def check_output_folder(folder: Path, what: str = "--out") -> Path:
+    """Refuse, before any work, a folder that could not be written: one that is a file, lies
+    under a file, or whose nearest existing folder is not writable; ``what`` names the option
+    that gave it. Nothing is created."""
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise ValueError(f"{what} {folder}: is a file; expected a folder")
+    near = _nearest(folder)
+    if not near.is_dir():
+        raise ValueError(f"{what} {folder}: {near} is a file; expected a folder there")
+    if not os.access(near, os.W_OK | os.X_OK):
+        which = "the folder" if near == Path(os.path.abspath(folder)) else f"{near}"
+        raise ValueError(f"{what} {folder}: {which} is not writable")
+    return folder
+
+
+def check_output_file(path: Path, what: str) -> Path:
+    """Refuse, before any work, a file that could not be written: a folder where the file is
+    expected, a file where a folder of its path is expected, or a folder that is not writable;
+    ``what`` names the option that gave it (``--json``). Nothing is created."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{what} {path}: is a folder; expected a file")
+    near = _nearest(path.parent)
+    if not near.is_dir():
+        raise ValueError(f"{what} {path}: {near} is a file; expected a folder there")
+    if not os.access(near, os.W_OK | os.X_OK):
+        raise ValueError(f"{what} {path}: {near} is not writable")
+    return path
+
+
+def prepare(folder: Path, what: str = "--out") -> Path:
+    """``folder``, created if needed; one that is a file, lies under a file or cannot be
+    written is refused naming ``what`` (the option that gave it)."""
+    folder = check_output_folder(Path(folder), what)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -242,7 +302,13 @@ def verify(folder: Path, config: dict[str, Any], seed: int) -> Check:
                 else "its checksum differs from the one recorded"
             )
             return Check("bad", why=f"{p}: {what} in {path}")
-    problems = config.get("run", {}).get("problems")
+    wall = summary.get("wall_s")
+    if not is_number(wall) or wall < 0:
+        return Check("bad", why=f"{path}: wall_s={wall!r}; expected a number of seconds >= 0")
+    if not isinstance(summary.get("headline"), dict):
+        return Check("bad", why=f"{path}: headline={summary.get('headline')!r}; expected a table")
+    run = config.get("run") if isinstance(config, dict) else None
+    problems = run.get("problems") if isinstance(run, dict) else None
     if files[TRIALS].get("rows") != summary.get("problems") or (
         summary.get("config") == config and summary.get("problems") != problems
     ):
@@ -250,3 +316,80 @@ def verify(folder: Path, config: dict[str, Any], seed: int) -> Check:
     if summary.get("config") != config or summary.get("seed") != seed:
         return Check("other", summary, f"{path}: a run of another config or seed")
     return Check("ok", summary)
+
+
+_KINDS_OF_VALUE = {
+    "count": "an integer >= 0",
+    "seconds": "a number of seconds >= 0",
+    "number": "a finite number",
+    "table": "a table",
+    "list": "a list",
+}
+
+
+def need(table: Any, key: str, kind: str, path: Path, where: str = "") -> Any:
+    """``table[key]`` when it is a ``kind`` (see ``_KINDS_OF_VALUE``), else a ValueError naming
+    the file ``path`` and the field ``where + key``: what every reader of a stored record
+    (timing.json, a sweep's records) checks before it uses a value."""
+    value = table.get(key, "<missing>") if isinstance(table, dict) else "<missing>"
+    ok = {
+        "count": lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 0,
+        "seconds": lambda v: is_number(v) and v >= 0,
+        "number": is_number,
+        "table": lambda v: isinstance(v, dict),
+        "list": lambda v: isinstance(v, list),
+    }[kind](value)
+    if not ok:
+        raise ValueError(f"{path}: {where}{key}={value!r}; expected {_KINDS_OF_VALUE[kind]}")
+    return value
+
+
+def read_record(path: Path) -> dict[str, Any] | None:
+    """A stored JSON record (``timing.json``): None when there is none; one that is not a
+    JSON table is refused naming it."""
+    try:
+        record = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path}: not valid JSON ({e}); remove it to start it afresh") from e
+    if not isinstance(record, dict):
+        raise ValueError(f"{path}: {record!r:.60}; expected a table")
+    return record
+
+
+def is_number(v: Any) -> bool:
+    """A finite int or float (not a bool): what a stored count or time must be."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+# -- one rule for the runs of a study or a reproduction ---------------------------------------
+
+
+def resume_check(folder: Path, config: dict[str, Any], seed: int, log: Any = None) -> Check:
+    """``verify`` for a resume (``sgxcs reproduce``, ``sgxcs sweep``): a damaged run is said in
+    one line through ``log`` (default: stderr), and the caller redoes it."""
+    check = verify(folder, config, seed)
+    if check.status == "bad":
+        (log or _stderr)(f"sgxcs: {check.why}; redoing the run")
+    return check
+
+
+def trusted(
+    folder: Path, config: dict[str, Any], seed: int, redo: str, other: str | None = None
+) -> dict[str, Any] | None:
+    """The summary of the verified run of ``config`` and ``seed`` in ``folder`` for a reader
+    (``sgxcs figures``), None when it is not done yet; a damaged run, or one of another config
+    or seed, is refused naming the file at fault and ``redo`` (what redoes it; ``other``, when
+    given, for a run of another config or seed)."""
+    check = verify(folder, config, seed)
+    if check.status in ("bad", "other"):
+        what = other if check.status == "other" and other is not None else redo
+        raise ValueError(f"{check.why}; not trusted: {what}")
+    return check.summary
+
+
+def _stderr(message: str) -> None:
+    import sys
+
+    print(message, file=sys.stderr, flush=True)

@@ -169,18 +169,23 @@ def execute(
     wait: bool = False,
     replace: bool = False,
     log: Callable[[str], None] = _stderr,
+    part_of: Path | None = None,
 ) -> dict[str, Any]:
     """Run ``config`` with ``seed``; write ``trials.csv`` and ``summary.json`` into ``out``.
 
     Returns the summary. A verified completed run found in ``out`` (same config and seed) is
     not redone; a damaged one is redone, saying so through ``log``. ``out`` holding a completed
-    run of another config or seed is refused unless ``replace``. ``wait``: wait for another
+    run of another config or seed is refused unless ``replace``; a folder of another kind (a
+    study, a reproduction, a teaching session) or owner is always refused (``runfolder.claim``:
+    ``part_of``, the study or reproduction the run belongs to). ``wait``: wait for another
     writer of ``out`` to finish (else refuse at once)."""
     run = build(config, seed)  # every refusal comes before the output folder is touched
     if out is None:
         return _execute(config, seed, run, None, progress, on_trial)
+    runfolder.check_claim(Path(out), "run", part_of)  # before the lock file is written there
     out = runfolder.prepare(Path(out), "--out")
     with runfolder.locked(out / runfolder.LOCK, block=wait):
+        runfolder.check_claim(out, "run", part_of)
         check = runfolder.verify(out, config, seed)
         if check.status == "ok":
             return check.summary
@@ -189,6 +194,7 @@ def execute(
                 f"{out} already holds a completed run of another config or seed "
                 f"({out / runfolder.SUMMARY}); choose another --out or remove that folder"
             )
+        runfolder.claim(out, "run", part_of)  # the first write
         if check.status == "bad":
             log(f"sgxcs: {check.why}; redoing the run")
         runfolder.forget(out)

@@ -21,12 +21,13 @@ def make_backend(args: argparse.Namespace):
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .driver import run_sweep
+    from .driver import check_folders, run_sweep
     from .spec import load_spec
 
     spec = load_spec(args.spec, args.seeds, args.set)
-    backend = make_backend(args)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / spec.name
+    check_folders(out, spec)  # a folder it cannot write, or of another kind: refused now
+    backend = make_backend(args)
     result = run_sweep(spec, out, backend, progress=not args.quiet, seeds_option=args.seeds)
     print(json.dumps(_printed(out, result["summary"], result["timing"]), indent=2))
     return 0
@@ -51,7 +52,7 @@ def _printed(out: Path, summary: dict[str, Any], timing: dict[str, Any] | None) 
 
 def figures(root: Path, args: argparse.Namespace) -> int:
     """``sgxcs figures DIR`` for a sweep: the tables, figures and report from the saved runs."""
-    from ..reproduce import LOCK, locked
+    from ..runfolder import LOCK, locked
     from .driver import redraw
 
     if getattr(args, "window", None) is not None or getattr(args, "smooth", None) is not None:

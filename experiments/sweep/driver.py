@@ -10,7 +10,6 @@ computes the missing runs only. One sweep at a time writes into a folder (a lock
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import sys
@@ -20,7 +19,8 @@ from typing import Any
 
 from sgxcs.files import write_json_atomic, write_text_atomic
 
-from ..reproduce import LOCK, locked, remove_stale
+from .. import runfolder
+from ..runfolder import LOCK, locked, remove_stale
 from . import layout, plots, report, table
 from .backends import Task, cpu_count
 from .spec import Cell, Spec
@@ -43,17 +43,31 @@ def check_cells(spec: Spec) -> None:
             raise ValueError(f"cell {cell.label!r}: {e}") from e
 
 
-def pending_runs(root: Path, spec: Spec) -> tuple[list[Task], int]:
+def pending_runs(root: Path, spec: Spec, log: Any = None) -> tuple[list[Task], int]:
     """The runs to compute (seed by seed, every cell, so that a partial sweep has whole grids)
-    and the number already done."""
+    and the number already done: a run is done when ``runfolder.verify`` trusts it; a damaged
+    one is said in one line through ``log`` and redone (the rule of a reproduction too)."""
     tasks, done = [], 0
     for seed in spec.seeds:
         for cell in spec.cells:
-            if layout.is_complete(root, cell, seed):
+            folder = layout.run_dir(root, cell.key, seed)
+            if runfolder.resume_check(folder, cell.config, seed, log).status == "ok":
                 done += 1
             else:
                 tasks.append(Task(cell.key, cell.config, seed))
     return tasks, done
+
+
+def check_folders(root: Path, spec: Spec) -> None:
+    """Refuse, before any write, an output folder that cannot be written, or that is not a
+    study (a run, a reproduction, a teaching session), or whose run folders are not its own,
+    naming the folder."""
+    runfolder.check_output_folder(root, "--out")
+    runfolder.check_claim(root, "study")
+    if (root / "runs").is_dir():
+        for seed in spec.seeds:
+            for cell in spec.cells:
+                runfolder.check_claim(layout.run_dir(root, cell.key, seed), "run", root)
 
 
 def run_sweep(
@@ -67,21 +81,25 @@ def run_sweep(
     start = time.perf_counter()
     load_start = os.getloadavg()[0]
     root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
+    check_cells(spec)
+    check_folders(root, spec)  # before the lock file is written there
+    root = runfolder.prepare(root, "--out")
     with locked(root / LOCK, block=False):
-        for d in (root, root / "configs"):
-            if d.is_dir():
-                remove_stale(d)
-        check_cells(spec)
+        check_folders(root, spec)
         layout.check_conflicts(root, spec.cells, spec.seeds)
         manifest = layout.make_manifest(spec)
         manifest["seeds_option"] = seeds_option
         history = previous_invocations(root, manifest)
+        runfolder.claim(root, "study")  # the first write
+        for d in (root, root / "configs"):
+            if d.is_dir():
+                remove_stale(d)
         layout.write_manifest(root, manifest)
         tasks, skipped = pending_runs(root, spec)
-        for t in tasks:
+        for t in tasks:  # a damaged or partial run leaves nothing behind
             folder = layout.run_dir(root, t.key, t.seed)
             if folder.is_dir():
+                runfolder.forget(folder)
                 remove_stale(folder)
         counts = {"runs_computed": 0, "runs_failed": 0, "runs_skipped": skipped}
         bar = _bar(len(tasks) + skipped, skipped) if progress else None
@@ -89,6 +107,8 @@ def run_sweep(
 
         def done(task: Task, outcome: dict[str, Any]) -> None:
             folder = layout.run_dir(root, task.key, task.seed)
+            folder.mkdir(parents=True, exist_ok=True)
+            runfolder.claim(folder, "run", root)
             if outcome.get("ok"):
                 layout.store_run(folder, outcome["files"])
                 counts["runs_computed"] += 1
@@ -133,15 +153,40 @@ def run_sweep(
 
 def previous_invocations(root: Path, manifest: dict[str, Any]) -> list[dict[str, Any]]:
     """The timings of earlier sweeps into ``root`` with the same cells and seeds (a sweep resumed
-    after a kill, or rerun), oldest first."""
+    after a kill, or rerun), oldest first; a ``timing.json`` that is not what a sweep writes is
+    refused naming the file and field."""
     try:
         old = layout.read_manifest(root)
-        same = json.loads(json.dumps(manifest))
-        if (old["cells"], old["seeds"]) != (same["cells"], same["seeds"]):
-            return []
-        return list(json.loads((root / TIMING).read_text())["invocations"])
-    except (FileNotFoundError, ValueError, KeyError, TypeError):
+    except (FileNotFoundError, ValueError):
+        return []  # no sweep there yet, or a manifest the new one replaces
+    same = json.loads(json.dumps(manifest))
+    if (old["cells"], old["seeds"]) != (same["cells"], same["seeds"]):
         return []
+    times = read_timing(root)
+    return list(times["invocations"]) if times is not None else []
+
+
+def read_timing(root: Path) -> dict[str, Any] | None:
+    """The sweep's ``timing.json`` (None when there is none), every field the report uses
+    checked: a value out of type, missing or not finite is refused naming the file and field."""
+    path = Path(root) / TIMING
+    times = runfolder.read_record(path)
+    if times is None:
+        return None
+    calls = runfolder.need(times, "invocations", "list", path)
+    for k, t in enumerate(calls):
+        where = f"invocations[{k}]."
+        if not isinstance(t, dict):
+            raise ValueError(f"{path}: invocations[{k}]={t!r:.60}; expected a table")
+        for key in ("runs_computed", "runs_failed", "runs_skipped", "cpus"):
+            runfolder.need(t, key, "count", path, where)
+        for key in ("wall_s", "aggregate_s"):
+            runfolder.need(t, key, "seconds", path, where)
+        runfolder.need(t, "backend", "table", path, where)
+        load = runfolder.need(t, "load_average", "list", path, where)
+        if len(load) != 2 or not all(runfolder.is_number(x) for x in load):
+            raise ValueError(f"{path}: {where}load_average={load!r}; expected two numbers")
+    return times
 
 
 def redraw(root: Path, timing=None) -> dict[str, Any]:
@@ -150,6 +195,7 @@ def redraw(root: Path, timing=None) -> dict[str, Any]:
     goes to ``timing.json`` (else the one there is used) for the report."""
     root = Path(root)
     manifest = layout.read_manifest(root)
+    times = read_timing(root) if timing is None else None  # every check before any write
     cells: list[Cell] = layout.cells_of(manifest)
     seeds = manifest["seeds"]
     axes: dict[str, list[Any]] = manifest["spec"]["axes"]
@@ -174,13 +220,9 @@ def redraw(root: Path, timing=None) -> dict[str, Any]:
     }
     write_json_atomic(root / SUMMARY, summary)
     figures = plots.draw_all(root, cells, axes, cell_table, run_table) if run_table else []
-    times = None
     if timing is not None:
         times = timing()
         write_json_atomic(root / TIMING, times)
-    else:
-        with contextlib.suppress(FileNotFoundError, json.JSONDecodeError):
-            times = json.loads((root / TIMING).read_text())
     text = report.write_report(root, manifest, cells, cell_table, run_table, figures, times, strays)
     write_text_atomic(root / REPORT, text)
     return summary

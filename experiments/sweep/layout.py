@@ -65,16 +65,116 @@ def write_manifest(root: Path, manifest: dict[str, Any]) -> None:
 
 
 def read_manifest(root: Path) -> dict[str, Any]:
+    """The manifest of the sweep in ``root``, every field its readers use checked (a value out
+    of type, missing or not finite is refused naming the file and the field)."""
     path = Path(root) / MANIFEST
     try:
         manifest = json.loads(path.read_text())
     except FileNotFoundError as e:
         raise FileNotFoundError(f"{root}: no {MANIFEST}; is it a `sgxcs sweep` folder?") from e
-    except json.JSONDecodeError as e:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise ValueError(f"{path}: not valid JSON ({e})") from e
-    if manifest.get("format") != FORMAT:
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise ValueError(f"{path}: not a sweep manifest (format {FORMAT!r})")
+    check_manifest(manifest, path)
     return manifest
+
+
+def _bad(path: Path, field: str, value: Any, expected: str) -> ValueError:
+    return ValueError(f"{path}: {field}={value!r}; expected {expected}")
+
+
+def _need(table: dict[str, Any], key: str, kind: type, path: Path, where: str, what: str) -> Any:
+    """``table[key]`` when it is a ``kind``, else refused naming the file and the field."""
+    value = table.get(key, "<missing>")
+    if not isinstance(value, kind):
+        raise _bad(path, f"{where}{key}", value, what)
+    return value
+
+
+def _folder_name(key: Any) -> bool:
+    return (isinstance(key, str) and bool(key) and not key.startswith(".") and "/" not in key
+            and "\0" not in key)  # fmt: skip
+
+
+def check_manifest(manifest: dict[str, Any], path: Path) -> None:
+    """Refuse a sweep manifest whose spec, seeds, cells or reference are not what a sweep
+    writes, naming the file and the field."""
+    if manifest.get("format_version") != FORMAT_VERSION:
+        raise _bad(path, "format_version", manifest.get("format_version", "<missing>"),
+                   str(FORMAT_VERSION))  # fmt: skip
+    spec = _need(manifest, "spec", dict, path, "", "a table")
+    _need(spec, "name", str, path, "spec.", "a string")
+    _need(spec, "path", str, path, "spec.", "a string")
+    axes = _need(spec, "axes", dict, path, "spec.", "a table of axis = [values]")
+    for axis, values in axes.items():
+        if not isinstance(values, list) or not values:
+            raise _bad(path, f"spec.axes.{axis}", values, "a non-empty list of values")
+    for key, kinds, what in (
+        ("overrides", list, "a list of section.key=value strings"),
+        ("exclude", list, "a list of tables"),
+        ("fixed", dict, "a table"),
+    ):
+        value = spec.get(key, [] if kinds is list else {})
+        if not isinstance(value, kinds):
+            raise _bad(path, f"spec.{key}", value, what)
+    if not all(isinstance(o, str) for o in spec.get("overrides", [])):
+        raise _bad(path, "spec.overrides", spec["overrides"], "a list of section.key=value strings")
+    if not all(isinstance(e, dict) for e in spec.get("exclude", [])):
+        raise _bad(path, "spec.exclude", spec["exclude"], "a list of tables")
+    if not spec.get("base"):
+        models = spec.get("models", "<missing>")
+        if not (isinstance(models, list) and models and all(isinstance(m, str) for m in models)):
+            raise _bad(path, "spec.models", models, "a list of config names (or a spec.base)")
+    elif not isinstance(spec["base"], str):
+        raise _bad(path, "spec.base", spec["base"], "a config name")
+    seeds = manifest.get("seeds", "<missing>")
+    if not isinstance(seeds, list) or not seeds or not all(
+        isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in seeds
+    ) or len(set(seeds)) != len(seeds):  # fmt: skip
+        raise _bad(path, "seeds", seeds, "a non-empty list of distinct integers >= 0")
+    option = manifest.get("seeds_option")
+    if option is not None and (not isinstance(option, int) or isinstance(option, bool)):
+        raise _bad(path, "seeds_option", option, "an integer or null")
+    keys = _check_cells(manifest, path, list(axes))
+    reference = manifest.get("reference", "<missing>")
+    if isinstance(reference, str):
+        if reference not in keys:
+            raise _bad(path, "reference", reference, "the key of one of the cells")
+    elif isinstance(reference, dict):
+        for key in keys:
+            if reference.get(key) not in keys:
+                raise _bad(path, f"reference.{key}", reference.get(key, "<missing>"),
+                           "the key of one of the cells")  # fmt: skip
+    else:
+        raise _bad(path, "reference", reference, "a cell's key, or a table cell -> cell")
+
+
+def _check_cells(manifest: dict[str, Any], path: Path, axes: list[str]) -> list[str]:
+    """The cells' keys, each cell's fields checked (its key must name a folder of its own)."""
+    cells = manifest.get("cells", "<missing>")
+    if not isinstance(cells, list) or not cells:
+        raise _bad(path, "cells", cells, "a non-empty list of cells")
+    keys: list[str] = []
+    for k, c in enumerate(cells):
+        where = f"cells[{k}]."
+        if not isinstance(c, dict):
+            raise _bad(path, f"cells[{k}]", c, "a table")
+        key = c.get("key", "<missing>")
+        if not _folder_name(key) or key in keys:
+            raise _bad(path, f"{where}key", key, "a distinct name of a folder of its own")
+        keys.append(key)
+        _need(c, "label", str, path, where, "a string")
+        values = _need(c, "values", dict, path, where, "a table of axis = value")
+        if sorted(values) != sorted(axes):
+            raise _bad(path, f"{where}values", values, f"a value of each axis {axes}")
+        config = _need(c, "config", dict, path, where, "a table (the cell's config)")
+        run = _need(config, "run", dict, path, f"{where}config.", "a table")
+        for name in ("problems", "window"):
+            v = run.get(name, "<missing>")
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise _bad(path, f"{where}config.run.{name}", v, "a positive integer")
+    return keys
 
 
 def cells_of(manifest: dict[str, Any]) -> list[Cell]:
@@ -96,7 +196,11 @@ def check_conflicts(root: Path, cells: list[Cell], seeds: list[int]) -> None:
             d = run_dir(root, cell.key, seed)
             try:
                 old = json.loads((d / SUMMARY).read_text())
-            except (FileNotFoundError, json.JSONDecodeError):
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+                continue
+            if not isinstance(old, dict):
+                continue  # not a summary: a damaged run, redone
+            if not isinstance(old.get("config"), dict):
                 continue
             if old.get("config") != cell.config or old.get("seed") != seed:
                 bad.append((d, config_diff(old.get("config") or {}, cell.config)))
@@ -134,12 +238,14 @@ def strays(root: Path, cells: list[Cell], seeds: list[int]) -> list[str]:
 
 
 def store_run(folder: Path, files: dict[str, bytes]) -> None:
-    """Write a computed run's files into its folder, ``summary.json`` last (the completion mark)."""
+    """Write a computed run's files into its folder, ``summary.json`` last (the completion mark).
+    The worker's own lock and folder mark (names starting with ``.``) stay behind: the run
+    folder has its own (``runfolder.claim``)."""
     folder.mkdir(parents=True, exist_ok=True)
     with contextlib.suppress(FileNotFoundError):
         (folder / ERROR).unlink()
     for name, data in files.items():
-        if name != SUMMARY:
+        if name != SUMMARY and _folder_name(name):
             write_bytes_atomic(folder / name, data)
     write_bytes_atomic(folder / SUMMARY, files[SUMMARY])
 
@@ -160,6 +266,8 @@ def read_failure(folder: Path, config: dict[str, Any], seed: int) -> dict[str, A
     """The failure recorded for this config and seed in ``folder``, or None."""
     try:
         record = json.loads((Path(folder) / ERROR).read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None  # no record of a failure: the run is not done yet, and a sweep redoes it
+    if not isinstance(record, dict) or record.get("config") != config or record.get("seed") != seed:
         return None
-    return record if record.get("config") == config and record.get("seed") == seed else None
+    return {**record, "error": str(record.get("error", "unknown error"))}

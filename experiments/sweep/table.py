@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -31,10 +30,10 @@ import numpy as np
 
 from sgxcs.files import write_text_atomic
 
-from .. import stats
+from .. import runfolder, stats
 from ..metrics import convergence_problem
 from ..runner import read_trials
-from .layout import is_complete, read_failure, run_dir
+from .layout import MANIFEST, read_failure, run_dir
 from .spec import Cell
 
 TABLE = "table.csv"
@@ -101,12 +100,12 @@ def run_row(root: Path, cell: Cell, seed: int) -> dict[str, Any] | None:
         "window": window,
     }
     folder = run_dir(root, cell.key, seed)
-    if not is_complete(root, cell, seed):
+    summary = runfolder.trusted(folder, cell.config, seed, redo(root), other(root))
+    if summary is None:
         failure = read_failure(folder, cell.config, seed)
         if failure is None:
             return None
         return {**row, "status": "failed", "error": failure.get("error")}
-    summary = json.loads((folder / "summary.json").read_text())
     trials = read_trials(folder / "trials.csv")
     test = [t for t in trials if t["mode"] == "exploit"][-window:]
     conv = convergence_problem(trials, window)
@@ -124,6 +123,17 @@ def run_row(root: Path, cell: Cell, seed: int) -> dict[str, Any] | None:
         "final_micro": int(last["micro"]),
         "wall_s": float(summary["wall_s"]),
     }
+
+
+def redo(root: Path) -> str:
+    """What redoes a damaged run of the sweep in ``root`` (as a reproduction's message says)."""
+    return f"`sgxcs sweep` with the spec of {Path(root) / MANIFEST} redoes it"
+
+
+def other(root: Path) -> str:
+    """What to do with a run of another config than its cell's in the sweep in ``root``."""
+    return (f"it is not the run {Path(root) / MANIFEST} gives its cell; move it away, and "
+            "`sgxcs sweep` with that spec redoes it")  # fmt: skip
 
 
 def run_rows(root: Path, cells: Sequence[Cell], seeds: Sequence[int]) -> list[dict[str, Any]]:
