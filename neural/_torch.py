@@ -8,7 +8,6 @@ number to override.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -18,7 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from sgxcs.checks import finite, known_fields  # noqa: F401  (finite: re-exported)
+from sgxcs.checks import finite, is_real, known_fields  # noqa: F401  (finite: re-exported)
 from sgxcs.files import write_atomic
 
 torch.set_num_threads(int(os.environ.get("SGXCS_TORCH_THREADS", "1")))
@@ -38,7 +37,7 @@ def check_int(what: str, value: Any, low: int) -> None:
 
 
 def check_float(what: str, value: Any, low: float, high: float, *, open_low: bool = False) -> None:
-    ok = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+    ok = is_real(value)
     if ok:
         ok = (value > low if open_low else value >= low) and value <= high
     if not ok:

@@ -24,6 +24,17 @@ VALUE_LIMIT = 1e19
 COUNT_LIMIT = 2**53
 
 
+def is_real(value: Any) -> bool:
+    """Whether ``value`` is a finite real number: an int or float, not a bool, not NaN or
+    infinite, and (an int) within float64's range (``math.isfinite(10**400)`` would raise)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def shown(value: Any, limit: int = 80) -> str:
     """``repr(value)`` for a message, cut to ``limit`` characters (a hand-edited file may hold a
     huge or deeply nested value, whose whole repr would flood the one-line error)."""
@@ -46,8 +57,7 @@ def count(value: Any, what: str, minimum: int = 0) -> int:
 def bounded(value: Any, what: str, low: float, high: float) -> float:
     """``value`` as a float in ``[low, high]`` (a real number, not a bool or a string: a value
     read from a file), else ValueError naming ``what`` and the range."""
-    ok = isinstance(value, int | float) and not isinstance(value, bool)
-    v = float(value) if ok and (not isinstance(value, int) or abs(value) < 2**1000) else math.nan
+    v = float(value) if is_real(value) else math.nan
     if not low <= v <= high:
         raise ValueError(
             f"{what}={shown(value)} is invalid; expected a real number in [{low:g}, {high:g}]"

@@ -12,12 +12,11 @@ restores theirs.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from .checks import COUNT_LIMIT, REWARD_LIMIT, known_fields
+from .checks import COUNT_LIMIT, REWARD_LIMIT, is_real, known_fields
 
 SELECTIONS = ("roulette", "tournament")
 CROSSOVERS = ("uniform", "one_point", "two_point")
@@ -219,7 +218,7 @@ def _validate(c: XCSConfig) -> None:
 
     for key in _PROBABILITIES + _NONNEGATIVE + ("p_init", "tournament_size"):
         v = getattr(c, key)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if not is_real(v):
             raise bad(key, v, "a finite number")
     for key in _PROBABILITIES:
         v = getattr(c, key)

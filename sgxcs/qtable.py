@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +25,16 @@ from typing import Any
 
 import numpy as np
 
-from .checks import REWARD_LIMIT, bounded_reward, finite, known_fields
+from .checks import (
+    REWARD_LIMIT,
+    VALUE_LIMIT,
+    bounded_reward,
+    count,
+    finite,
+    is_real,
+    known_fields,
+    shown,
+)
 from .files import write_text_atomic
 from .protocols import Prediction, td_target
 
@@ -51,8 +59,8 @@ class QTableParams:
         if self.alpha == 0:
             raise ValueError("alpha=0: expected a learning rate in (0, 1]")
         v = self.q_init
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ValueError(f"q_init={v!r}: expected a finite number")
+        if not is_real(v):
+            raise ValueError(f"q_init={shown(v)}: expected a finite number")
         if abs(v) > REWARD_LIMIT:  # a value in reward units, bounded as rewards are
             raise ValueError(f"q_init={v!r}: expected a magnitude at most {REWARD_LIMIT:g}")
 
@@ -221,39 +229,88 @@ class QTable:
         write_text_atomic(Path(path), json.dumps(self.to_dict()) + "\n")
 
     def load(self, path: str | Path) -> None:
-        """Replace this table with the one saved at ``path``; refuses a corrupt file or one
-        saved for other input or action sizes."""
+        """Replace this table with the one saved at ``path``; refuses a corrupt file, one saved
+        for other input or action sizes, or any field out of range (naming the file and the
+        field), checked in full before anything changes."""
+        from .validate import read_json
+
         path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-            raise ValueError(f"{path}: not a readable sgxcs Q-table file ({e})") from e
+        data = read_json(path, "sgxcs Q-table file")
         if not isinstance(data, dict) or data.get("format") != FORMAT:
             raise ValueError(f"{path}: not an sgxcs Q-table file (format must be {FORMAT!r})")
         if data.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: format_version {data.get('format_version')!r}")
+            raise ValueError(f"{path}: format_version {shown(data.get('format_version'))}")
         for key, mine in (("n_inputs", self.n_inputs), ("n_actions", self.n_actions)):
             if data.get(key) != mine:
                 raise ValueError(
-                    f"{path}: saved for {key}={data.get(key)!r}, this table has {key}={mine}"
+                    f"{path}: saved for {key}={shown(data.get(key))}, this table has {key}={mine}"
                 )
         try:
-            params = QTableParams.from_dict(data["params"])
-            states = np.asarray(data["states"], dtype=np.int8).reshape(-1, self.n_inputs)
-            q = np.asarray(data["q"], dtype=np.float64).reshape(-1, self.n_actions)
-            rng = np.random.default_rng()
-            rng.bit_generator.state = data["rng"]
-            updates = int(data["updates"])
-        except (KeyError, TypeError, ValueError) as e:
+            params, rng, updates, states, q = self._fields(data)
+        except KeyError as e:
+            raise ValueError(f"{path}: bad Q-table contents (no {e})") from None
+        except ValueError as e:
             raise ValueError(f"{path}: bad Q-table contents ({e})") from e
-        if states.shape[0] != q.shape[0] or not np.isfinite(q).all():
-            raise ValueError(f"{path}: {states.shape[0]} states but {q.shape[0]} rows of values")
-        rows = {s.tobytes(): i for i, s in enumerate(states)}
-        if len(rows) != states.shape[0] or not ((states == 0) | (states == 1)).all():
-            raise ValueError(f"{path}: states repeat or are not bit vectors")
         self.params, self.rng, self.updates = params, rng, updates
-        self._rows = rows
+        self._rows = {s.tobytes(): i for i, s in enumerate(states)}
         self._q = np.concatenate([q, np.empty((max(16, len(q)), self.n_actions))])
+
+    def _fields(self, data: dict[str, Any]) -> tuple:
+        """(params, generator, updates, states, values) of a saved table, each checked: known
+        parameters, a PCG64 generator state, a count in 0..2**53, distinct bit-vector states and
+        one row of values per state, each of magnitude at most VALUE_LIMIT."""
+        if not isinstance(data["params"], dict):
+            raise ValueError(f"params {shown(data['params'])}: expected a table")
+        params = QTableParams.from_dict(data["params"])
+        rng = generator_from_state(data["rng"], "rng")
+        updates = count(data["updates"], "updates")
+        states = _matrix(data["states"], self.n_inputs, "states")
+        q = _matrix(data["q"], self.n_actions, "q")
+        if states.shape[0] != q.shape[0]:
+            raise ValueError(f"{states.shape[0]} states but {q.shape[0]} rows of values")
+        if not ((states == 0) | (states == 1)).all():
+            raise ValueError("states: expected bit vectors of 0 and 1")
+        if len({s.tobytes() for s in states.astype(np.int8)}) != states.shape[0]:
+            raise ValueError("states repeat; expected one row per state")
+        if not (np.abs(q) <= VALUE_LIMIT).all():  # NaN fails too
+            raise ValueError(f"q: a value is not finite or of magnitude over {VALUE_LIMIT:g}")
+        return params, rng, updates, states.astype(np.int8), q
+
+
+def _matrix(rows: Any, width: int, what: str) -> np.ndarray:
+    """``rows``: a list of lists of ``width`` real numbers (not bools or strings), as float64."""
+    if not isinstance(rows, list) or not all(
+        isinstance(r, list) and len(r) == width
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in r)
+        for r in rows
+    ):  # fmt: skip
+        raise ValueError(f"{what} {shown(rows)}: expected a list of rows of {width} numbers")
+    try:
+        return np.array(rows, dtype=np.float64).reshape(-1, width)
+    except OverflowError:  # an int beyond float64's range
+        raise ValueError(f"{what}: a value beyond float64's range") from None
+
+
+def generator_from_state(state: Any, what: str) -> np.random.Generator:
+    """A numpy Generator restored from a saved ``bit_generator.state`` (a PCG64 state, as
+    ``default_rng`` makes); anything else is refused naming ``what``."""
+    ok = (
+        isinstance(state, dict) and state.get("bit_generator") == "PCG64"
+        and isinstance(state.get("state"), dict)
+        and all(isinstance(state["state"].get(k), int) and not isinstance(state["state"][k], bool)
+                and 0 <= state["state"][k] < 2**128 for k in ("state", "inc"))
+        and isinstance(state.get("has_uint32"), int) and state["has_uint32"] in (0, 1)
+        and isinstance(state.get("uinteger"), int) and 0 <= state["uinteger"] < 2**32
+    )  # fmt: skip
+    rng = np.random.default_rng()
+    if ok:
+        try:
+            rng.bit_generator.state = state
+        except (TypeError, ValueError, OverflowError, KeyError):
+            ok = False
+    if not ok:
+        raise ValueError(f"{what} {shown(state)}: expected a numpy PCG64 generator state")
+    return rng
 
 
 def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> QTable:

@@ -87,9 +87,7 @@ def xcs_header(data: Any, source: str) -> tuple[int, int, XCSConfig]:
 
 def _condition(text: Any, n_inputs: int) -> np.ndarray:
     if not isinstance(text, str) or len(text) != n_inputs or set(text) - set("01#"):
-        raise ValueError(
-            f"condition {shown(text)}: expected {n_inputs} symbols of '0', '1', '#'"
-        )
+        raise ValueError(f"condition {shown(text)}: expected {n_inputs} symbols of '0', '1', '#'")
     return np.array([DONT_CARE if c == "#" else int(c) for c in text], dtype=np.int8)
 
 
