@@ -131,8 +131,12 @@ def test_a_folder_of_another_session_or_of_something_else_is_refused(tmp_path):
         SessionFolder.open(tmp_path / "s", None, 4, config)
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "trials.csv").write_text("x\n")
-    with pytest.raises(ValueError, match="holds no teaching session"):
+    with pytest.raises(ValueError, match="holds a run .written by sgxcs run., not a teaching"):
         SessionFolder.open(tmp_path / "run", config, 0, config)
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("x\n")
+    with pytest.raises(ValueError, match="holds no teaching session"):
+        SessionFolder.open(tmp_path / "mine", config, 0, config)
     mux = cfg.load("mux6")
     with pytest.raises(ValueError, match="needs the button task"):
         Session(SessionFolder.open(tmp_path / "m", mux, 0, mux))

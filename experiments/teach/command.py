@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import logging
 import signal
@@ -50,6 +51,8 @@ def add_commands(sub) -> None:
 
 
 def _cmd_teach(args: argparse.Namespace) -> int:
+    """Check every option, open the session folder (under its lock), serve the page until the
+    session ends; a bad option or session is refused before the folder or the server exists."""
     from .. import config as cfg
 
     try:
@@ -58,37 +61,47 @@ def _cmd_teach(args: argparse.Namespace) -> int:
         raise ValueError(
             f"sgxcs teach needs the web server ({e.name}): pip install 'sgxcs[teach]'"
         ) from None
-    from .folder import SessionFolder
-    from .session import Session, check_config, check_delay
+    from .folder import SessionFolder, check_seed
+    from .session import check_delay, check_session
 
-    given = cfg.load(args.config or DEFAULT_CONFIG, args.set) if args.config or args.set else None
-    default = cfg.load(DEFAULT_CONFIG)
-    name = (given or default)["run"]["name"]
-    seed = args.seed
-    out = Path(args.out) if args.out else Path("results/teach") / name / f"seed{seed or 0}"
-    if given is not None:
-        check_config(given)  # before a folder is made for it
+    if args.seed is not None:
+        check_seed(args.seed)
     if not 0 <= args.port <= 65535:
         raise ValueError(f"--port {args.port}: expected 0 (any free port) .. 65535")
     check_delay(args.delay)
     if not is_loopback(args.host) and not args.allow_remote:
         Server.check_host(args.host, args.allow_remote)
-    folder = SessionFolder.open(out, given, seed, default)
-    _log_to(folder.path / "teach.log")
+    given = cfg.load(args.config or DEFAULT_CONFIG, args.set) if args.config or args.set else None
+    default = cfg.load(DEFAULT_CONFIG)
+    name = (given or default)["run"]["name"]
+    seed = args.seed
+    out = Path(args.out) if args.out else Path("results/teach") / name / f"seed{seed or 0}"
+    folder = SessionFolder.open(out, given, seed, default, check=check_session)
+    handlers = _log_to(folder)
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # a polite kill ends it as Ctrl-C does
+    try:
+        return _serve(folder, args, Server)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        folder.close()
+        _stop_logging(handlers)
+
+
+def _serve(folder, args: argparse.Namespace, server_class) -> int:
+    """Listen, run the session until it ends, print its summary; the command's exit code."""
+    from .session import Session
+
     try:
         session = Session(folder, delay=args.delay, advance_on_signal=not args.fixed_pace)
-        server = Server(session, args.host, args.port, args.allow_remote)
-    except BaseException:
-        folder.close()
-        raise
-    signal.signal(signal.SIGTERM, _interrupt)  # a polite kill ends the session as Ctrl-C does
-    session.start()
-    try:
+        server = server_class(session, args.host, args.port, args.allow_remote)
         url = server.start()
     except (OSError, OverflowError) as e:
-        session.end()
-        session.join(10)
+        folder.discard()
         raise ValueError(f"cannot listen on {args.host}:{args.port} ({e})") from None
+    except BaseException:
+        folder.discard()
+        raise
+    session.start()
     if server.remote:
         print(f"sgxcs teach: WARNING: listening on {args.host}, reachable from other machines; "
               "anyone with the address below can teach this session", file=sys.stderr)  # fmt: skip
@@ -106,6 +119,8 @@ def _cmd_teach(args: argparse.Namespace) -> int:
     server.stop()
     summary = session.summary()
     print(json.dumps(summary, indent=2))
+    if session.replay_failed:  # the recording is not the session's: refused as a bad input
+        raise ValueError(summary["reason"])
     return 0 if summary["status"] == "ended" else 1
 
 
@@ -121,10 +136,62 @@ def _open_browser(url: str) -> None:
     webbrowser.open(url)
 
 
-def _log_to(path: Path) -> None:
+class DeferredFile(logging.Handler):
+    """``teach.log``: written once the session writes its folder; until then its lines are
+    kept (the last :data:`KEPT`), so that a resume that fails leaves the folder as it was."""
+
+    KEPT = 1000
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+        self._kept: collections.deque[str] = collections.deque(maxlen=self.KEPT)
+        self._file = None
+
+    def start(self) -> None:
+        """Open the file and write the kept lines (from any thread)."""
+        with self.lock:
+            if self._file is None:
+                self._file = open(self.path, "a")
+                self._file.writelines(self._kept)
+                self._file.flush()
+                self._kept.clear()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            line = self.format(record) + "\n"
+            if self._file is None:
+                self._kept.append(line)
+            else:
+                self._file.write(line)
+                self._file.flush()
+        except Exception:
+            self.handleError(record)
+
+    def close(self) -> None:
+        with self.lock:
+            if self._file is not None:
+                self._file.close()
+        super().close()
+
+
+def _log_to(folder) -> list[logging.Handler]:
+    """Log the session to its folder's teach.log (from the folder's first write on) and to
+    stderr; the handlers, for :func:`_stop_logging`."""
     logger = logging.getLogger("sgxcs.teach")
     logger.setLevel(logging.INFO)
     fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s")
-    for handler in (logging.FileHandler(path), logging.StreamHandler(sys.stderr)):
+    file = DeferredFile(folder.path / "teach.log")
+    folder.on_begin(file.start)
+    handlers = [file, logging.StreamHandler(sys.stderr)]
+    for handler in handlers:
         handler.setFormatter(fmt)
         logger.addHandler(handler)
+    return handlers
+
+
+def _stop_logging(handlers: list[logging.Handler]) -> None:
+    logger = logging.getLogger("sgxcs.teach")
+    for handler in handlers:
+        logger.removeHandler(handler)
+        handler.close()

@@ -10,7 +10,10 @@ and waits for the person (up to ``delay`` seconds, or until a signal when
 
 A reopened session replays its recorded signals through the same code (the run is
 deterministic for a config, a seed and the signals), checks that the replay gives the recorded
-trials, and then goes on live: nothing the person did is lost when the server is killed.
+trials, and then goes on live: nothing the person did is lost when the server is killed. Nothing
+is written until the replay has matched the recording to the end (every recorded trial and
+signal): a replay that diverges (:class:`ReplayError`) or is interrupted leaves the folder as it
+was.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ from sgxcs.xcs import warm_up
 from ..build import Run, build, make_env
 from ..metrics import convergence_problem
 from ..runner import Trial, iterate
-from .folder import SessionFolder, replay_config, trial_line
+from .folder import SIGNALS, TRIALS, SessionFolder, replay_config, trial_line
 from .view import action_text, contingency_table, social_rules
 
 log = logging.getLogger("sgxcs.teach")
@@ -58,23 +61,35 @@ class SessionEnded(Exception):
     """Raised inside the agent's loop when the person ends the session."""
 
 
-def check_config(config: dict[str, Any]) -> int:
-    """The button count of ``config``'s task; ValueError for a config the page cannot teach
-    (it needs the button task and a social model)."""
-    env = config["run"]["env"]
-    probe = make_env(env, dict(config.get("env", {})))  # the id resolved, nothing imported
+class ReplayError(ValueError):
+    """A reopened session's replay does not give its recording (the folder stays as it was)."""
+
+
+def check_session(config: dict[str, Any], seed: int) -> int:
+    """The button count of ``config``'s task, once the session's run is built from ``config``
+    and ``seed`` as the session builds it (``experiments.build.build``); ValueError for a
+    config the page cannot teach (it needs the button task and a social model) or one that
+    does not build, naming the value at fault."""
+    env_id = config["run"]["env"]
+    probe = make_env(env_id, dict(config.get("env", {})))  # the id resolved, nothing imported
     try:
         if not hasattr(probe.unwrapped, "button_of"):
             raise ValueError(
                 f"sgxcs teach needs the button task (sgxcs/ButtonPress-v0); the config's run.env "
-                f"is {env!r}"
+                f"is {env_id!r}"
             )
-        n_buttons = int(probe.unwrapped.n_buttons)
     finally:
         probe.close()
     if "social" not in config:
         raise ValueError("sgxcs teach needs a config with a [social] model section")
-    return n_buttons
+    try:
+        run = build(live_config(config), seed)
+    except (TypeError, KeyError, AttributeError) as e:  # a value of a type nothing expects
+        raise ValueError(f"the config does not build ({type(e).__name__}: {e})") from None
+    try:
+        return int(run.env.unwrapped.n_buttons)
+    finally:
+        run.env.close()
 
 
 def live_config(config: dict[str, Any]) -> dict[str, Any]:
@@ -105,7 +120,7 @@ class _PersonTeacher(BaseTeacher):
         if k < len(self.recorded):
             r = self.recorded[k]
             if r.state != state:
-                raise RuntimeError(
+                raise ReplayError(
                     f"{self.session.folder.path}: call {k} of the recorded session saw the task "
                     f"state {r.state}, the replay {state}: the session no longer replays (did "
                     "the code change?)"
@@ -114,6 +129,7 @@ class _PersonTeacher(BaseTeacher):
             sig = r.signal
             self.session._pending = r
         else:
+            self.session._go_live(k)
             self.calls += 1
             sig = self.session._ask(k, state)
         if sig is not None:
@@ -158,7 +174,7 @@ class Session:
         self.folder = folder
         self.config = folder.config
         self.seed = folder.seed
-        self.n_buttons = check_config(self.config)
+        self.n_buttons = check_session(self.config, self.seed)
         self.clock = clock
         self._cond = threading.Condition()
         self._listeners: list[Callable[[], None]] = []
@@ -167,6 +183,7 @@ class Session:
         self.advance_on_signal = bool(advance_on_signal)
         self.status = "starting"  # starting, replaying, waiting, paused, ended, error
         self.reason = ""
+        self.replay_failed = False  # the recording was not this session's (ReplayError)
         self._ended = False
         self._paused = False
         self._thread: threading.Thread | None = None
@@ -188,6 +205,8 @@ class Session:
         self._step = 0
         self._last: dict[str, Any] | None = None
         self._trials: list[dict[str, Any]] = []
+        self._live = False  # the replay has matched the recording: the folder may be written
+        self._matched = 0  # recorded trials the replay has given again
 
     # -- the page's side ------------------------------------------------------------------------
 
@@ -369,6 +388,11 @@ class Session:
             reason = "all the config's problems are done"
         except SessionEnded:
             reason = "ended by the teacher"
+        except ReplayError as e:  # the recording is not this session's: nothing was written
+            log.error("the session stopped: %s", e)
+            self.replay_failed = True
+            self._finish("error", f"{e}; the session folder is as it was")
+            return
         except Exception as e:  # shown on the page and in the log: the session cannot go on
             log.exception("the session stopped")
             self._finish("error", f"{type(e).__name__}: {e}")
@@ -383,37 +407,65 @@ class Session:
         run.teacher = self.teacher
         run.env = _Watched(run.env, self)
         self.run = run
-        if folder.records:
+        recorded = folder.trial_lines
+        if folder.resumed:
             self._set_status("replaying", f"replaying {len(folder.records)} recorded signals")
             log.info("replaying %d recorded signals", len(folder.records))
+        else:
+            self._go_live(0)
         for i, trial in enumerate(iterate(self.config, self.seed, run)):
             line = trial_line(trial)
-            if i < len(folder.trial_lines):
-                if line != folder.trial_lines[i]:
-                    raise RuntimeError(
-                        f"{folder.path}: problem {i} replays to {line.strip()!r}, recorded "
-                        f"{folder.trial_lines[i].strip()!r}: the session no longer replays"
+            if i < len(recorded):
+                if line != recorded[i]:
+                    raise ReplayError(
+                        f"{folder.path / TRIALS}: problem {i} replays to {line.strip()!r}, "
+                        f"recorded {recorded[i].strip()!r}: the session no longer replays"
                     )
+                self._matched = i + 1
+            elif not self._live:
+                raise ReplayError(
+                    f"{folder.path / SIGNALS}: the recording goes on past problem {i}, the "
+                    f"last of {folder.path / TRIALS}: it is not this session's"
+                )
             else:
                 folder.append_trial(trial)
             self._record_trial(trial)
-            if not self.teacher.replaying and i + 1 >= len(folder.trial_lines):
+            if not self.teacher.replaying and i + 1 >= len(recorded):
+                self._go_live(self.teacher.calls)
                 folder.save(run, self._progress)
             if self._ended:
                 raise SessionEnded
 
+    def _go_live(self, call: int) -> None:
+        """The replay has given the whole recording (every recorded trial and signal, up to
+        teacher call ``call``): from now on the folder is written."""
+        if self._live:
+            return
+        recorded = len(self.folder.trial_lines)
+        if self._matched < recorded:
+            raise ReplayError(
+                f"{self.folder.path / SIGNALS}: the recording ends at call {call}, but "
+                f"{self.folder.path / TRIALS} records {recorded} problems and the replay has "
+                f"given {self._matched}: the recording is cut short"
+            )
+        self._live = True
+        self.folder.begin()
+        if self.folder.resumed:
+            log.info("the replay matched the recording (%d problems, %d signals)", recorded,
+                     len(self.folder.records))  # fmt: skip
+
     def _finish(self, status: str, reason: str) -> None:
-        if self.run is not None and self._trials:
+        if self._live and self.run is not None and self._trials:
             try:
                 self.folder.save(self.run, self._progress)
             except Exception:  # the per-problem save already holds the last good state
                 log.exception("could not save at the end")
-        self.folder.close()
         with self._cond:
             self.status, self.reason, self._wait = status, reason, None
             self._ended = True
             self._changed()
         log.info("session %s: %s (%s)", status, reason, self._summary_line())
+        self.folder.close()
 
     def _set_status(self, status: str, reason: str = "") -> None:
         with self._cond:
@@ -498,13 +550,12 @@ class Session:
         if r is None:
             return
         if r.action not in (-1, action):
-            raise RuntimeError(
+            raise ReplayError(
                 f"{self.folder.path}: call {r.call} of the recorded session was followed by "
                 f"action {r.action}, the replay by {action}: the session no longer replays"
             )
         r = SignalRecord(r.call, r.problem, r.step, r.time, r.waited_s, r.state, r.signal, action)
-        live = not self.teacher.replaying and r.call >= len(self.folder.records)
-        if live:
+        if self._live and r.call >= len(self.folder.records):
             self.folder.append_signal(r)
         head = "none" if r.signal is None else r.signal.head
         with self._cond:
@@ -608,4 +659,12 @@ def check_delay(value: Any) -> float:
     return float(value)
 
 
-__all__ = ["MessageError", "Session", "SessionEnded", "SessionFolder", "replay_config"]
+__all__ = [
+    "MessageError",
+    "ReplayError",
+    "Session",
+    "SessionEnded",
+    "SessionFolder",
+    "check_session",
+    "replay_config",
+]
