@@ -137,18 +137,33 @@ def parse_value(text: str) -> Any:
         return text
 
 
-def apply_override(config: dict[str, Any], item: str) -> None:
-    """Apply one ``section.key=value`` override in place."""
-    if "=" not in item:
-        raise ValueError(f"--set {item!r}: expected section.key=value, e.g. task.N=800")
+#: The form every ``--set`` takes, shown by each refusal of a malformed one.
+OVERRIDE_FORM = "expected section.key=value, e.g. task.N=800"
+
+
+def parse_override(item: str) -> tuple[str, str, Any]:
+    """``section.key=value`` -> (section, key, value): the one parser of ``--set``, so every
+    command refuses a malformed one alike, showing the expected form (before any work)."""
+    if not isinstance(item, str) or "=" not in item:
+        raise ValueError(f"--set {item!r}: {OVERRIDE_FORM}")
     key, text = item.split("=", 1)
-    parts = key.strip().split(".")
+    parts = [p.strip() for p in key.split(".")]
     if len(parts) != 2 or not all(parts):
-        raise ValueError(f"--set {item!r}: expected section.key=value, e.g. task.N=800")
+        raise ValueError(f"--set {item!r}: {OVERRIDE_FORM}")
+    if not text.strip():
+        raise ValueError(f"--set {item!r}: no value after '='; {OVERRIDE_FORM}")
     section, name = parts
     if section not in SECTIONS:
-        raise ValueError(f"--set {item!r}: unknown section {section!r}; expected one of {SECTIONS}")
-    config.setdefault(section, {})[name] = parse_value(text.strip())
+        raise ValueError(
+            f"--set {item!r}: unknown section {section!r}; expected one of {list(SECTIONS)}"
+        )
+    return section, name, parse_value(text.strip())
+
+
+def apply_override(config: dict[str, Any], item: str) -> None:
+    """Apply one ``section.key=value`` override in place."""
+    section, name, value = parse_override(item)
+    config.setdefault(section, {})[name] = value
 
 
 def check(config: dict[str, Any]) -> None:

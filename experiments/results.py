@@ -111,7 +111,7 @@ def resolve_models(
 
 
 def _section(override: str) -> str:
-    return override.split("=", 1)[0].split(".", 1)[0].strip()
+    return cfg.parse_override(override)[0]  # a malformed --set refused here, showing the form
 
 
 def run_dir(root: Path, key: str, seed: int) -> Path:

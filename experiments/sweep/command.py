@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from .backends import LocalBackend, RayBackend
+from .spec import MAX_RUNS
 
 
 def make_backend(args: argparse.Namespace):
@@ -24,7 +25,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from .driver import check_folders, run_sweep
     from .spec import load_spec
 
-    spec = load_spec(args.spec, args.seeds, args.set)
+    spec = load_spec(args.spec, args.seeds, args.set, args.max_runs)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / spec.name
     check_folders(out, spec)  # a folder it cannot write, or of another kind: refused now
     backend = make_backend(args)
@@ -99,6 +100,14 @@ def add_commands(sub) -> None:
         "and stopped",
     )
     p.add_argument("--seeds", type=int, help="seeds 0..N-1 instead of the spec's seeds")
+    p.add_argument(
+        "--max-runs",
+        type=int,
+        default=MAX_RUNS,
+        metavar="N",
+        help=f"refuse a grid of more than N runs (cells x seeds), counted before anything is "
+        f"built (default {MAX_RUNS}: a larger grid is likelier a slip than a plan)",
+    )
     p.add_argument(
         "--set",
         action="append",

@@ -29,7 +29,10 @@ config. Its key (the folder name under ``runs/``) is ``axis=value`` joined by co
 from __future__ import annotations
 
 import copy
+import hashlib
 import itertools
+import json
+import math
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -44,6 +47,16 @@ MODEL_AXIS = "model"
 ALWAYS_SECTIONS = ("run", "env", "task")
 _UNSAFE = re.compile(r"[^A-Za-z0-9._=+,-]")
 _SWEEP_KEYS = ("name", "base", "models", "seeds", "reference")
+#: The most runs (cells x seeds) a sweep expands without ``--max-runs``: 80 times the bundled
+#: study (12 cells x 10 seeds), already days of CPU time at its ~20 s a run, while every cell is
+#: built and kept in sweep.json (~0.4 ms, ~8 KB each) before the first run starts. A grid past
+#: it is far likelier a slip (an axis too many) than a plan; the flag lifts it.
+MAX_RUNS = 10_000
+#: The longest cell key (a folder name): file names are limited to 255 bytes (ext4, xfs, btrfs,
+#: tmpfs, APFS), and ``configs/<key>.toml`` written atomically adds up to 19 characters; a longer
+#: key keeps its first characters and ends in ``+`` and 12 hex digits of its full text's hash.
+KEY_MAX = 200
+_HASH_DIGITS = 12
 
 
 @dataclass(frozen=True)
@@ -107,10 +120,14 @@ def resolve_spec_path(name: str | Path) -> Path:
 
 
 def load_spec(
-    name: str | Path, seeds: int | None = None, overrides: list[str] | None = None
+    name: str | Path,
+    seeds: int | None = None,
+    overrides: list[str] | None = None,
+    max_runs: int = MAX_RUNS,
 ) -> Spec:
     """Read, check and expand a spec. ``seeds`` (seeds 0..seeds-1) replaces the spec's seeds;
-    ``overrides`` (``section.key=value``) apply to every cell after its axis values."""
+    ``overrides`` (``section.key=value``) apply to every cell after its axis values; a grid of
+    more than ``max_runs`` runs is refused before any cell is built."""
     path = resolve_spec_path(name)
     try:
         data = tomllib.loads(path.read_text())
@@ -118,7 +135,7 @@ def load_spec(
         raise ValueError(f"{path}: not valid TOML ({e})") from e
     except (OSError, UnicodeDecodeError) as e:
         raise ValueError(f"sweep spec {path}: not a readable TOML file ({e})") from e
-    return parse_spec(data, path, seeds, overrides)
+    return parse_spec(data, path, seeds, overrides, max_runs)
 
 
 def parse_spec(
@@ -126,6 +143,7 @@ def parse_spec(
     path: Path | str = "<spec>",
     seeds: int | None = None,
     overrides: list[str] | None = None,
+    max_runs: int = MAX_RUNS,
 ) -> Spec:
     """A Spec from the parsed TOML ``data`` (see :func:`load_spec`)."""
     where = str(path)
@@ -168,9 +186,12 @@ def parse_spec(
     seed_list = _seeds(sweep.get("seeds", 10) if seeds is None else seeds, where, seeds is not None)
     overrides = list(overrides or [])
     for o in overrides:
-        key = o.split("=", 1)[0].strip()
-        if key in axes:
-            raise ValueError(f"--set {o!r}: {key} is an axis of the sweep; change the spec instead")
+        section, name, _ = cfg.parse_override(o)
+        if f"{section}.{name}" in axes:
+            raise ValueError(
+                f"--set {o!r}: {section}.{name} is an axis of the sweep; change the spec instead"
+            )
+    check_size(axes, exclude, len(seed_list), max_runs, where)
     spec = Spec(
         name=str(sweep.get("name", Path(where).stem)),
         path=where,
@@ -195,6 +216,7 @@ def expand(spec: Spec) -> list[Cell]:
     names = list(spec.axes)
     cells: list[Cell] = []
     keys: dict[str, dict[str, Any]] = {}
+    configs: dict[str, str] = {}  # a config's fingerprint -> the key of the cell that has it
     for combo in itertools.product(*(spec.axes[a] for a in names)):
         values = dict(zip(names, combo))
         if any(_matches(values, ex) for ex in spec.exclude):
@@ -208,6 +230,12 @@ def expand(spec: Spec) -> list[Cell]:
         keys[key] = values
         model = values.get(MODEL_AXIS, spec.base)
         config = cell_config(model, values, spec.fixed, spec.overrides, key)
+        twin = configs.setdefault(_fingerprint(config), key)
+        if twin != key:
+            raise ValueError(
+                f"{spec.path}: the cells {twin!r} and {key!r} resolve to the same config: "
+                "their runs would be the same runs twice (and be tested twice); keep one value"
+            )
         cells.append(Cell(key, cell_label(values, names), values, config))
     if not cells:
         raise ValueError(f"{spec.path}: the exclusions leave no cell to run")
@@ -226,17 +254,38 @@ def cell_config(
         _need_section(config, section, model, k)
         config.setdefault(section, {})[name] = v
     for o in overrides:
-        section = o.split("=", 1)[0].split(".", 1)[0].strip()
-        _need_section(config, section, model, o)
+        _need_section(config, cfg.parse_override(o)[0], model, o)
     config = cfg.resolve(config, overrides)
     config["run"]["name"] = key
     return config
 
 
 def cell_key(values: dict[str, Any]) -> str:
-    """The folder name of a cell: ``axis=value`` joined by commas, unsafe characters as ``_``."""
+    """The folder name of a cell: ``axis=value`` joined by commas, unsafe characters as ``_``;
+    one longer than ``KEY_MAX`` shortened, the same way every time (see ``KEY_MAX``)."""
     parts = [f"{a}={_text(v if a != MODEL_AXIS else Path(str(v)).stem)}" for a, v in values.items()]
-    return _UNSAFE.sub("_", ",".join(parts))
+    key = _UNSAFE.sub("_", ",".join(parts))
+    if len(key) <= KEY_MAX:
+        return key
+    digest = hashlib.sha256(",".join(parts).encode()).hexdigest()[:_HASH_DIGITS]
+    return f"{key[: KEY_MAX - _HASH_DIGITS - 1]}+{digest}"
+
+
+def _fingerprint(config: dict[str, Any]) -> str:
+    """A cell's resolved config as text, without its run's name and with 1.0 written as 1 (the
+    same value to every reader), so that equal configs compare equal."""
+
+    def norm(v: Any) -> Any:
+        if isinstance(v, dict):
+            return {k: norm(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [norm(x) for x in v]
+        if isinstance(v, float) and v.is_integer():
+            return int(v)
+        return v
+
+    run = {k: v for k, v in config.get("run", {}).items() if k != "name"}
+    return json.dumps(norm({**config, "run": run}), sort_keys=True, default=repr)
 
 
 def cell_label(values: dict[str, Any], axes: list[str]) -> str:
@@ -323,10 +372,18 @@ def _axes(flat: dict[str, Any], where: str) -> dict[str, list[Any]]:
                 raise ValueError(
                     f"{where}: axes.{key}: value {v!r} is not a string, number or bool"
                 )
-        if len({(type(v).__name__, v) for v in values}) != len(values):
-            raise ValueError(f"{where}: axes.{key} lists a value twice: {values}")
+        for i, v in enumerate(values):
+            twin = next((w for w in values[:i] if _same_in(v, [w])), _NONE)
+            if twin is not _NONE:
+                raise ValueError(
+                    f"{where}: axes.{key} lists a value twice ({twin!r} and {v!r} in "
+                    f"{values}): their cells would be the same runs; keep one"
+                )
         axes[key] = values
     return axes
+
+
+_NONE = object()
 
 
 def _exclusions(items: Any, axes: dict[str, list[Any]], where: str) -> list[dict[str, list[Any]]]:
@@ -352,6 +409,65 @@ def _exclusions(items: Any, axes: dict[str, list[Any]], where: str) -> list[dict
             ex[key] = vs
         out.append(ex)
     return out
+
+
+def check_size(
+    axes: dict[str, list[Any]],
+    exclude: list[dict[str, list[Any]]],
+    seeds: int,
+    max_runs: int,
+    where: str,
+) -> None:
+    """Refuse a grid of more than ``max_runs`` runs (cells x seeds), counted from the axes and
+    exclusions alone: before any cell is expanded or built, so that a huge grid fails at once."""
+    if not isinstance(max_runs, int) or isinstance(max_runs, bool) or max_runs < 1:
+        raise ValueError(f"--max-runs {max_runs!r}: expected a positive number of runs")
+    upper = math.prod(len(v) for v in axes.values()) * seeds
+    if upper <= max_runs:
+        return
+    cells, exact = grid_size(axes, exclude)
+    runs = cells * seeds
+    if runs <= max_runs:
+        return
+    size = f"{cells:,} cells x {seeds} seed{'s' if seeds != 1 else ''} = {runs:,} runs"
+    size = size if exact else f"up to {size}"
+    raise ValueError(
+        f"{where}: the grid is {size}, more than --max-runs {max_runs:,}; shrink the axes or "
+        f"the seeds, or give --max-runs {runs} to run it all"
+    )
+
+
+#: Exclusions counted exactly (inclusion-exclusion); with more, the size is the full product.
+_EXACT_EXCLUSIONS = 16
+
+
+def grid_size(axes: dict[str, list[Any]], exclude: list[dict[str, list[Any]]]) -> tuple[int, bool]:
+    """The number of cells of the grid without expanding it, and whether it is exact: the
+    product of the axes less the excluded cells (each intersection of exclusions is a sub-grid,
+    so inclusion-exclusion counts them); past ``_EXACT_EXCLUSIONS`` exclusions, the product."""
+    names = list(axes)
+    total = math.prod(len(axes[a]) for a in names)
+    if len(exclude) > _EXACT_EXCLUSIONS:
+        return total, False
+    everything = [frozenset(range(len(axes[a]))) for a in names]
+    subgrids = [
+        [
+            frozenset(i for i, v in enumerate(axes[a]) if a not in ex or _same_in(v, ex[a]))
+            for a in names
+        ]
+        for ex in exclude
+    ]
+
+    def excluded(start: int, grid: list[frozenset]) -> int:
+        count = 0
+        for j in range(start, len(subgrids)):
+            meet = [g & s for g, s in zip(grid, subgrids[j])]
+            if all(meet):
+                size = math.prod(len(m) for m in meet)
+                count += size - excluded(j + 1, meet)
+        return count
+
+    return total - excluded(0, everything), True
 
 
 def _seeds(value: Any, where: str, from_option: bool) -> list[int]:
