@@ -10,8 +10,12 @@ Safe by default:
 - a request whose ``Host`` is not this server's, whose ``Origin`` is not the page's own, or that
   a browser marks as cross-site (``Sec-Fetch-Site``) is refused;
 - a message must be a small JSON object (``Content-Type: application/json``, at most
-  :data:`MAX_BODY` bytes), at most :data:`MESSAGES_PER_S` a second; anything else is refused with
-  a clear error (on the page and in the log) and changes nothing.
+  :data:`MAX_BODY` bytes, nested at most :data:`MAX_DEPTH` deep), at most :data:`MESSAGES_PER_S`
+  a second; every query parameter is checked (known, given once, a finite number in range);
+  anything else is refused with a clear error and changes nothing;
+- every answer, a refusal or a failure too, is the page's own JSON with its security headers;
+- the log of refusals is bounded (:class:`RefusalLog`): the first few of every minute, then one
+  line counting the rest, so a flood from any local process cannot fill the disk.
 
 Routes (under ``/TOKEN/``): ``GET`` the page (``""``, ``teach.js``, ``teach.css``),
 ``GET api/state?since=V`` (waits up to ``wait`` seconds for a version after V),
@@ -25,6 +29,7 @@ import hmac
 import ipaddress
 import json
 import logging
+import re
 import secrets
 import threading
 import time
@@ -38,9 +43,13 @@ from .session import MessageError, Session
 log = logging.getLogger("sgxcs.teach")
 
 MAX_BODY = 4096
+MAX_DEPTH = 4  # a message is one flat object
 MESSAGES_PER_S, MESSAGE_BURST = 20.0, 40
 REQUESTS_PER_S, REQUEST_BURST = 100.0, 200
 MAX_WAIT_S = 25.0
+MAX_VERSION = 2**63 - 1
+LOGGED_REFUSALS, REFUSAL_INTERVAL_S = 10, 60.0  # refusals logged one by one per interval
+SHOWN = 120  # characters of a request's own text (a header, a value) a refusal repeats
 STATIC = {
     "": ("index.html", "text/html"),
     "teach.js": ("teach.js", "text/javascript"),
@@ -91,6 +100,76 @@ class Refused(Exception):
         self.status = status
 
 
+class RefusalLog:
+    """The log of refused requests, bounded: the first ``burst`` refusals of every
+    ``interval`` seconds one line each, then one line counting the rest (written at the next
+    refusal after the interval, or by :meth:`flush`)."""
+
+    def __init__(self, burst: int = LOGGED_REFUSALS, interval: float = REFUSAL_INTERVAL_S,
+                 clock=time.monotonic) -> None:  # fmt: skip
+        self.burst, self.interval, self.clock = burst, interval, clock
+        self.since = clock()
+        self.logged = self.unlogged = 0
+
+    def refused(self, text: str) -> None:
+        """Log one refusal (``text``, cut to a line of bounded length), or count it."""
+        now = self.clock()
+        if now - self.since >= self.interval:
+            self.flush(now)
+        if self.logged < self.burst:
+            self.logged += 1
+            log.warning("refused %s", _shown(text, 400))
+        else:
+            self.unlogged += 1
+
+    def flush(self, now: float | None = None) -> None:
+        """Log the count of refusals not logged one by one; a new interval begins."""
+        now = self.clock() if now is None else now
+        if self.unlogged:
+            log.warning("refused %d more requests in the last %.0f s (not logged one by one)",
+                        self.unlogged, now - self.since)  # fmt: skip
+        self.since, self.logged, self.unlogged = now, 0, 0
+
+
+def _shown(text: str, limit: int = SHOWN) -> str:
+    """``text`` cut to ``limit`` characters (what a request sent is repeated only so far)."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def json_depth(body: bytes, limit: int) -> int:
+    """How deep the arrays and objects of the JSON text ``body`` nest, counted up to
+    ``limit + 1`` (a scan of the brackets outside strings: nothing is parsed)."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for byte in body:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif byte == 0x5C:  # backslash
+                escaped = True
+            elif byte == 0x22:
+                in_string = False
+        elif byte == 0x22:
+            in_string = True
+        elif byte in (0x5B, 0x7B):  # [ {
+            depth += 1
+            if depth > deepest:
+                deepest = depth
+                if deepest > limit:
+                    break
+        elif byte in (0x5D, 0x7D):
+            depth -= 1
+    return deepest
+
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
+
+
+_INTEGER = re.compile(r"-?[0-9]{1,19}")
+_DECIMAL = re.compile(r"[0-9]{1,6}(\.[0-9]{0,6})?")
+
+
 class Server:
     """The page's server for one session, run in its own thread (``start`` / ``stop``)."""
 
@@ -104,6 +183,7 @@ class Server:
         self.allowed_hosts: set[str] | None = None
         self._messages = Bucket(MESSAGES_PER_S, MESSAGE_BURST)
         self._requests = Bucket(REQUESTS_PER_S, REQUEST_BURST)
+        self.refusals = RefusalLog()
         self._loop: asyncio.AbstractEventLoop | None = None
         self._changed: asyncio.Event | None = None
         self._stopping: asyncio.Event | None = None
@@ -172,6 +252,7 @@ class Server:
             await self._stopping.wait()
         finally:
             await self._runner.cleanup()
+            self.refusals.flush()
 
     def _notify(self) -> None:
         loop = self._loop
@@ -193,9 +274,19 @@ class Server:
             self._check(request)
             response = await handler(request)
         except Refused as e:
-            log.warning("refused %s %s from %s: %s", request.method, self._shown_path(request),
-                        request.remote, e)  # fmt: skip
+            self.refusals.refused(f"{_shown(request.method, 16)} {self._shown_path(request)} "
+                                  f"from {request.remote}: {e}")  # fmt: skip
             response = web.json_response({"error": str(e)}, status=e.status)
+        except web.HTTPException as e:  # aiohttp's own refusals, in the page's form
+            self.refusals.refused(f"{_shown(request.method, 16)} {self._shown_path(request)} "
+                                  f"from {request.remote}: {e.status} {e.reason}")  # fmt: skip
+            response = web.json_response({"error": e.reason}, status=e.status)
+        except Exception as e:  # a bug: said in the page's form, logged (bounded) without trace
+            self.refusals.refused(f"{_shown(request.method, 16)} {self._shown_path(request)}: "
+                                  f"failed ({type(e).__name__}: {e})")  # fmt: skip
+            response = web.json_response(
+                {"error": f"the server failed on this request ({type(e).__name__})"}, status=500
+            )
         for k, v in HEADERS.items():
             response.headers[k] = v
         return response
@@ -203,14 +294,16 @@ class Server:
     def _check(self, request: web.Request) -> None:
         host = request.headers.get("Host", "")
         if self.allowed_hosts is not None and host not in self.allowed_hosts:
-            raise Refused(403, f"Host {host!r} is not this server's; expected one of "
-                          f"{sorted(self.allowed_hosts)}")  # fmt: skip
+            raise Refused(403, f"Host {_shown(repr(host))} is not this server's; expected one "
+                          f"of {sorted(self.allowed_hosts)}")  # fmt: skip
         origin = request.headers.get("Origin")
         if origin is not None and origin != f"http://{host}":
-            raise Refused(403, f"Origin {origin!r} is not this page's (http://{host})")
+            raise Refused(403, f"Origin {_shown(repr(origin))} is not this page's "
+                          f"(http://{_shown(host)})")  # fmt: skip
         site = request.headers.get("Sec-Fetch-Site")
         if site is not None and site not in ("same-origin", "none"):
-            raise Refused(403, f"a {site} request (Sec-Fetch-Site); only the page may ask")
+            raise Refused(403, f"a {_shown(site)} request (Sec-Fetch-Site); only the page may "
+                          "ask")  # fmt: skip
         parts = request.path.split("/", 2)
         given = parts[1] if len(parts) > 1 else ""
         if len(parts) < 3 or not hmac.compare_digest(given.encode(), self.token.encode()):
@@ -232,6 +325,7 @@ class Server:
         rest = request.path.split("/", 2)[2]
         if rest in STATIC:
             self._method(request, "GET")
+            self._query(request, {})
             name, kind = STATIC[rest]
             body = resources.files(__package__).joinpath("static", name).read_bytes()
             return web.Response(body=body, content_type=kind, charset="utf-8")
@@ -240,20 +334,33 @@ class Server:
             return await self._state(request)
         if rest == "api/message":
             self._method(request, "POST")
+            self._query(request, {})
             return await self._message(request)
-        raise Refused(404, f"no such address: /{rest}")
+        raise Refused(404, f"no such address: /{_shown(rest)}")
 
     def _method(self, request: web.Request, method: str) -> None:
         if request.method != method:
-            raise Refused(405, f"{request.method} is not allowed here; expected {method}")
+            raise Refused(405, f"{_shown(request.method, 16)} is not allowed here; expected "
+                          f"{method}")  # fmt: skip
+
+    @staticmethod
+    def _query(request: web.Request, allowed: dict[str, str]) -> dict[str, str]:
+        """The query parameters of ``request``: each one of ``allowed`` (name -> what it is),
+        given at most once; anything else is refused naming it."""
+        query = request.query
+        for key in query:
+            if key not in allowed:
+                expected = (f"expected some of {sorted(allowed)}" if allowed
+                            else "this address takes none")  # fmt: skip
+                raise Refused(400, f"unknown query parameter {_shown(repr(key), 40)}; {expected}")
+            if len(query.getall(key)) > 1:
+                raise Refused(400, f"query parameter {key!r} given more than once")
+        return {key: query[key] for key in query}
 
     async def _state(self, request: web.Request) -> web.Response:
-        try:
-            since = int(request.query.get("since", "-1"))
-            wait = float(request.query.get("wait", "20"))
-        except ValueError:
-            raise Refused(400, "since and wait must be numbers") from None
-        wait = min(max(wait, 0.0), MAX_WAIT_S)
+        query = self._query(request, {"since": "a version", "wait": "seconds"})
+        since = _version(query.get("since", "-1"))
+        wait = _seconds(query.get("wait", "20"))
         deadline = self._loop.time() + wait
         while self.session.version <= since and not self._stopping.is_set():
             ev = self._changed
@@ -279,12 +386,31 @@ class Server:
             body = await request.read()
         except web.HTTPRequestEntityTooLarge:
             raise Refused(413, f"the message is too long; at most {MAX_BODY} bytes") from None
+        if json_depth(body, MAX_DEPTH) > MAX_DEPTH:
+            raise Refused(400, f"the message nests deeper than {MAX_DEPTH} levels; expected one "
+                          "flat JSON object")  # fmt: skip
         try:
-            msg: Any = json.loads(body)
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
-            raise Refused(400, f"the message is not JSON ({e})") from None
+            msg: Any = json.loads(body, parse_constant=_no_constant)
+        except (ValueError, RecursionError) as e:  # JSONDecodeError, UnicodeDecodeError too
+            raise Refused(400, f"the message is not JSON ({_shown(str(e))})") from None
         try:
             result = self.session.message(msg)
         except MessageError as e:
             raise Refused(e.status, str(e)) from None
         return web.json_response(result)
+
+
+def _version(text: str) -> int:
+    """``since``: the snapshot version the page has (-1: none yet)."""
+    if not _INTEGER.fullmatch(text) or not -1 <= int(text) <= MAX_VERSION:
+        raise Refused(400, f"since={_shown(repr(text), 40)}: expected a version, an integer in "
+                      f"-1..{MAX_VERSION}")  # fmt: skip
+    return int(text)
+
+
+def _seconds(text: str) -> float:
+    """``wait``: how long the long-poll may wait, a plain decimal in 0..MAX_WAIT_S."""
+    if not _DECIMAL.fullmatch(text) or not 0.0 <= float(text) <= MAX_WAIT_S:
+        raise Refused(400, f"wait={_shown(repr(text), 40)}: expected seconds, a finite number in "
+                      f"0..{MAX_WAIT_S:g}")  # fmt: skip
+    return float(text)
