@@ -241,7 +241,7 @@ def test_row5_an_out_that_is_a_file_or_unwritable_is_refused(tmp_path, capsys):
     f = tmp_path / "afile"
     f.write_text("x")
     refused(capsys, run_args(f), "--out", str(f), "is a file")
-    refused(capsys, run_args(f / "sub"), "--out", str(f / "sub"), "Not a directory")
+    refused(capsys, run_args(f / "sub"), "--out", str(f / "sub"), f"{f} is a file")
     if os.geteuid() == 0:  # root writes anywhere but on a read-only file system
         readonly = Path("/sys/sgxcs-test")
     else:

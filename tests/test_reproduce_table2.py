@@ -90,7 +90,8 @@ def test_table2_reads_the_social_model_of_the_first_sgxcs_run(tmp_path):
     sgxcs = models[1]
     (d / "trials.csv").write_text("problem,mode\n" + "".join(f"{k},x\n" for k in range(100)))
     files = runfolder.record({n: d / n for n in ("trials.csv", "social_model.json")})
-    summary = {"config": sgxcs.config, "seed": 1, "problems": 100, "files": files}
+    summary = {"config": sgxcs.config, "seed": 1, "problems": 100, "files": files,
+               "wall_s": 0.5, "headline": {}}
     (d / "summary.json").write_text(json.dumps(summary))
     text, check = table2.table2(tmp_path, manifest)
     assert check["recovered"] and check["seed"] == 1 and check["model"] == "buttons_sgxcs"
