@@ -239,10 +239,8 @@ def read_timing(root: Path) -> dict[str, Any] | None:
     times = runfolder.read_record(path)
     if times is None:
         return None
-    runfolder.need(times, "cpus", "count", path)
-    for key in ("run_time_sum_s", "slowest_run_s"):
-        runfolder.need(times, key, "seconds", path)
-    for k, t in enumerate(runfolder.need(times, "invocations", "list", path)):
+    calls = runfolder.need(times, "invocations", "list", path)
+    for k, t in enumerate(calls):
         where = f"invocations[{k}]."
         if not isinstance(t, dict):
             raise ValueError(f"{path}: invocations[{k}]={t!r:.60}; expected a table")
@@ -253,6 +251,9 @@ def read_timing(root: Path) -> dict[str, Any] | None:
         load = runfolder.need(t, "load_average", "list", path, where)
         if len(load) != 2 or not all(runfolder.is_number(x) for x in load):
             raise ValueError(f"{path}: {where}load_average={load!r}; expected two numbers")
+    runfolder.need(times, "cpus", "count", path)
+    for key in ("run_time_sum_s", "slowest_run_s"):
+        runfolder.need(times, key, "seconds", path)
     return times
 
 

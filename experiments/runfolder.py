@@ -180,10 +180,19 @@ def check_output_folder(folder: Path, what: str = "--out") -> Path:
     near = _nearest(folder)
     if not near.is_dir():
         raise ValueError(f"{what} {folder}: {near} is a file; expected a folder there")
-    if not os.access(near, os.W_OK | os.X_OK):
+    if not _writable(near):
         which = "the folder" if near == Path(os.path.abspath(folder)) else f"{near}"
         raise ValueError(f"{what} {folder}: {which} is not writable")
     return folder
+
+
+def _writable(folder: Path) -> bool:
+    """May this process create files in ``folder`` (its permissions, a read-only mount)?"""
+    try:
+        readonly = bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+    except OSError:
+        readonly = False
+    return not readonly and os.access(folder, os.W_OK | os.X_OK)
 
 
 def check_output_file(path: Path, what: str) -> Path:
@@ -196,7 +205,7 @@ def check_output_file(path: Path, what: str) -> Path:
     near = _nearest(path.parent)
     if not near.is_dir():
         raise ValueError(f"{what} {path}: {near} is a file; expected a folder there")
-    if not os.access(near, os.W_OK | os.X_OK):
+    if not _writable(near):
         raise ValueError(f"{what} {path}: {near} is not writable")
     return path
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -86,10 +87,14 @@ def _bad(path: Path, field: str, value: Any, expected: str) -> ValueError:
 
 def _need(table: dict[str, Any], key: str, kind: type, path: Path, where: str, what: str) -> Any:
     """``table[key]`` when it is a ``kind``, else refused naming the file and the field."""
-    value = table.get(key, "<missing>")
-    if not isinstance(value, kind):
-        raise _bad(path, f"{where}{key}", value, what)
-    return value
+    if key not in table or not isinstance(table[key], kind):
+        raise _bad(path, f"{where}{key}", table.get(key, "<missing>"), what)
+    return table[key]
+
+
+def _scalar(v: Any) -> bool:
+    """A value an axis may take: a string, a boolean or a finite number."""
+    return isinstance(v, str | bool | int) or isinstance(v, float) and math.isfinite(v)
 
 
 def _folder_name(key: Any) -> bool:
@@ -108,8 +113,9 @@ def check_manifest(manifest: dict[str, Any], path: Path) -> None:
     _need(spec, "path", str, path, "spec.", "a string")
     axes = _need(spec, "axes", dict, path, "spec.", "a table of axis = [values]")
     for axis, values in axes.items():
-        if not isinstance(values, list) or not values:
-            raise _bad(path, f"spec.axes.{axis}", values, "a non-empty list of values")
+        if not isinstance(values, list) or not values or not all(map(_scalar, values)):
+            what = "a non-empty list of values (strings, booleans, finite numbers)"
+            raise _bad(path, f"spec.axes.{axis}", values, what)
     for key, kinds, what in (
         ("overrides", list, "a list of section.key=value strings"),
         ("exclude", list, "a list of tables"),
@@ -160,14 +166,17 @@ def _check_cells(manifest: dict[str, Any], path: Path, axes: list[str]) -> list[
         where = f"cells[{k}]."
         if not isinstance(c, dict):
             raise _bad(path, f"cells[{k}]", c, "a table")
-        key = c.get("key", "<missing>")
+        key = c.get("key")
         if not _folder_name(key) or key in keys:
-            raise _bad(path, f"{where}key", key, "a distinct name of a folder of its own")
+            raise _bad(path, f"{where}key", c.get("key", "<missing>"),
+                       "a distinct name of a folder of its own")  # fmt: skip
         keys.append(key)
         _need(c, "label", str, path, where, "a string")
         values = _need(c, "values", dict, path, where, "a table of axis = value")
-        if sorted(values) != sorted(axes):
-            raise _bad(path, f"{where}values", values, f"a value of each axis {axes}")
+        if sorted(values) != sorted(axes) or not all(
+            _scalar(v) and v in manifest["spec"]["axes"][a] for a, v in values.items()
+        ):
+            raise _bad(path, f"{where}values", values, f"one of its values for each axis {axes}")
         config = _need(c, "config", dict, path, where, "a table (the cell's config)")
         run = _need(config, "run", dict, path, f"{where}config.", "a table")
         for name in ("problems", "window"):
