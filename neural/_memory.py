@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from sgxcs.checks import count, shown
+
 # TorchRL logs every storage it creates at INFO level to stdout, which would mix with the
 # command line's JSON output; keep it to warnings unless the user asked otherwise.
 os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")
@@ -92,6 +94,40 @@ class Memory:
             return {"buffer": self.buffer.state_dict()}
         return {"rng": self._generator.get_state()}
 
+    def check_state(self, state: Any, shapes: dict[str, tuple[int, ...]], what: str) -> None:
+        """Refuse a saved ``state_dict`` this memory could not continue from, naming ``what``
+        and the field: another layout than this memory saves (``_template``), a row count or
+        cursor out of step, counters out of 0..2**53, a generator state of another size, or a
+        field of another dtype or shape (``shapes``: field -> the shape of one row)."""
+        template = self._template(shapes)
+        if not isinstance(state, dict) or set(state) not in ({"rng"}, {"buffer"}):
+            raise ValueError(f"{what} {shown(state)}: expected a table of 'rng' or 'buffer'")
+        if "rng" in state:
+            _same(state["rng"], template["rng"], f"{what}.rng")
+            return
+        saved, like = state["buffer"], template["buffer"]
+        _same(saved, like, f"{what}.buffer", counters=_COUNTERS)
+        n = count(saved["_storage"]["_len"], f"{what} rows", 1)
+        writes = saved["_writer"]["_write_count"]
+        if n != min(writes, self.capacity) or saved["_writer"]["_cursor"] != writes % self.capacity:
+            raise ValueError(
+                f"{what}: {n} rows, cursor {saved['_writer']['_cursor']} after {writes} writes; "
+                f"expected min(writes, {self.capacity}) rows and the cursor at writes % "
+                f"{self.capacity}"
+            )
+
+    def _template(self, shapes: dict[str, tuple[int, ...]]) -> dict[str, Any]:
+        """What this memory saves: empty (its generator), and holding one row of ``shapes``."""
+        probe = Memory(self.capacity, torch.Generator(), self.dtypes)
+        empty = probe.state_dict()
+        probe.add(*(np.zeros(shapes[name]) for name in self.dtypes))
+        return {**empty, **probe.state_dict()}
+
+    def rows(self) -> TensorDict | None:
+        """The stored rows (None when there are none; pending rows are not counted)."""
+        n = self.stored()
+        return self.buffer.storage[:n] if n else None
+
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self._pending.clear()
         generator = torch.Generator()
@@ -100,3 +136,37 @@ class Memory:
         self._new_buffer(generator)
         if "buffer" in state:
             self.buffer.load_state_dict(state["buffer"])
+
+
+#: Counters of a saved buffer (any value in 0..2**53; every other plain value must equal what
+#: this memory saves itself).
+_COUNTERS = ("_len", "_cursor", "_write_count", "_sample_calls", "_sampled_items")
+
+
+def _same(saved: Any, like: Any, what: str, counters: tuple[str, ...] = ()) -> None:
+    """Refuse ``saved`` unless it has the layout of ``like``: the same keys, tensors of the same
+    dtype and shape (their rows are checked by the model, which knows their ranges), counters
+    (keys in ``counters``) in 0..2**53, and every other plain value equal."""
+    if isinstance(like, torch.Tensor):
+        if not isinstance(saved, torch.Tensor) or saved.dtype != like.dtype or (
+            saved.shape != like.shape
+        ):  # fmt: skip
+            raise ValueError(f"{what}: expected a {like.dtype} tensor of shape {tuple(like.shape)}")
+        return
+    if isinstance(like, dict):
+        if not isinstance(saved, dict) or set(saved) != set(like):
+            raise ValueError(f"{what} {shown(saved)}: expected the fields {sorted(like)}")
+        for key in like:
+            if key in counters:
+                count(saved[key], f"{what}.{key}")
+            else:
+                _same(saved[key], like[key], f"{what}.{key}", counters)
+        return
+    if isinstance(like, tuple | list):
+        if type(saved) is not type(like) or len(saved) != len(like):
+            raise ValueError(f"{what} {shown(saved)}: expected {len(like)} items")
+        for i, (a, b) in enumerate(zip(saved, like)):
+            _same(a, b, f"{what}[{i}]", counters)
+        return
+    if type(saved) is not type(like) or saved != like:
+        raise ValueError(f"{what}={shown(saved)}: expected {shown(like)}")

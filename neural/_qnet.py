@@ -19,22 +19,28 @@ from typing import Any
 import numpy as np
 import torch
 
+from sgxcs.checks import VALUE_LIMIT, count, generator_from_state
 from sgxcs.protocols import Prediction
 
 from ._torch import (
+    MAX_ROWS,
     action_index,
     bits,
+    check_bits,
     check_float,
     check_hidden,
     check_int,
+    check_network,
+    check_optimizer,
+    check_range,
     child_seeds,
     load_file,
     load_state,
+    loaded,
     mlp,
     n_parameters,
     rng_state,
     save_file,
-    set_rng_state,
 )
 
 
@@ -44,9 +50,9 @@ def check_common(p: Any) -> None:
     check_float("lr", p.lr, 0.0, 10.0, open_low=True)
     check_float("gamma", p.gamma, 0.0, 1.0)
     check_int("batch_size", p.batch_size, 1)
-    check_int("buffer_size", p.buffer_size, 1)
+    check_int("buffer_size", p.buffer_size, 1, MAX_ROWS)
     check_int("train_every", p.train_every, 1)
-    check_float("value_scale", p.value_scale, 0.0, float("inf"), open_low=True)
+    check_float("value_scale", p.value_scale, 0.0, VALUE_LIMIT, open_low=True)
     check_float("epsilon", p.epsilon, 0.0, 1.0)
     if p.epsilon_final is not None:
         check_float("epsilon_final", p.epsilon_final, 0.0, 1.0)
@@ -175,7 +181,9 @@ class ValueNetwork:
 
     def load(self, path: str | Path) -> None:
         """Replace this model's state (parameters included) with the one saved at ``path``;
-        refuses another kind of file, or one saved for other input or action sizes."""
+        refuses another kind of file, one saved for other input or action sizes, or any field
+        out of range (NaN or huge weights, a malformed generator state, counters, replay rows),
+        naming the file and the field; a refused load changes nothing."""
         path = Path(path)
         data = load_file(
             path, self.FORMAT, self.FORMAT_VERSION,
@@ -186,13 +194,37 @@ class ValueNetwork:
         except (KeyError, TypeError, ValueError) as e:
             raise ValueError(f"{path}: bad parameters ({e})") from e
         fresh = type(self)(self.n_inputs, self.n_actions, params, seed=self.seed)
-        try:
-            load_state(fresh.net, data["net"], path, "network")
-            load_state(fresh.optimizer, data["optimizer"], path, "optimizer state")
-            set_rng_state(fresh.rng, data["rng"])
-            fresh.updates = int(data["updates"])
-            fresh.explore_steps = int(data["explore_steps"])
-            fresh._load_extra(data, path)
-        except (KeyError, TypeError) as e:
-            raise ValueError(f"{path}: incomplete {self.FORMAT} file ({e!r})") from e
+        loaded(path, f"{self.FORMAT} file", lambda: fresh._restore(data, path))
         self.__dict__.update(fresh.__dict__)  # only once everything loaded
+
+    def _restore(self, data: dict[str, Any], path: Path) -> None:
+        """Every saved field into this fresh model, each checked first (see ``load``)."""
+        check_network(data["net"], "net")
+        load_state(self.net, data["net"], path, "network")
+        check_optimizer(data["optimizer"], self.optimizer, "optimizer")
+        load_state(self.optimizer, data["optimizer"], path, "optimizer state")
+        self.rng = generator_from_state(data["rng"], "rng")
+        self.updates = count(data["updates"], "updates")
+        self.explore_steps = count(data["explore_steps"], "explore_steps")
+        self._load_extra(data, path)
+
+    def _restore_memory(self, memory: Any, saved: Any, what: str) -> None:
+        """A saved replay memory into ``memory``: its layout checked (``Memory.check_state``),
+        then its rows: states of bits, actions in range, done flags 0/1, rewards and targets
+        finite and within VALUE_LIMIT."""
+        shapes = {k: (self.n_inputs,) if k.endswith("state") else () for k in memory.dtypes}
+        memory.check_state(saved, shapes, what)
+        memory.load_state_dict(saved)
+        rows = memory.rows()
+        if rows is None:
+            return
+        for key in memory.dtypes:
+            where = f"{what} {key}"
+            if key.endswith("state"):
+                check_bits(rows[key], self.n_inputs, where)
+            elif key == "action":
+                check_range(rows[key], 0, self.n_actions - 1, where)
+            elif key == "done":
+                check_bits(rows[key].unsqueeze(1), 1, where)
+            else:
+                check_range(rows[key], -VALUE_LIMIT, VALUE_LIMIT, where)

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from sgxcs.checks import finite, is_real, known_fields  # noqa: F401  (finite: re-exported)
+from sgxcs.checks import count, finite, is_real, known_fields, shown  # noqa: F401  (finite: re-exported)
 from sgxcs.files import write_atomic
 
 torch.set_num_threads(int(os.environ.get("SGXCS_TORCH_THREADS", "1")))
@@ -26,14 +26,21 @@ torch.set_num_threads(int(os.environ.get("SGXCS_TORCH_THREADS", "1")))
 # -- parameters ---------------------------------------------------------------------------------
 def params_from_dict(cls: type, values: Mapping[str, Any], what: str) -> Any:
     """A ``cls`` dataclass from ``values``, refusing unknown keys by name (lists become tuples)."""
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{what} parameters {shown(values)}: expected a table")
     known_fields(cls, values, f"{what} parameter")
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
     return cls(**values)
 
 
-def check_int(what: str, value: Any, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{what}={value!r}: expected an integer >= {low}")
+#: Largest layer width and replay memory (rows): both are allocated up front, so a larger one
+#: is a typo or a hostile file, not a model (10**7 rows of a few floats is already ~1 GB).
+MAX_WIDTH, MAX_ROWS = 65_536, 10_000_000
+
+
+def check_int(what: str, value: Any, low: int, high: int = 2**53) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ValueError(f"{what}={shown(value)}: expected an integer in {low}..{high:,}")
 
 
 def check_float(what: str, value: Any, low: float, high: float, *, open_low: bool = False) -> None:
@@ -54,7 +61,7 @@ def check_hidden(what: str, value: Any) -> None:
     if not isinstance(value, tuple) or not value:
         raise ValueError(f"{what}={value!r}: expected a non-empty list of layer widths")
     for w in value:
-        check_int(f"{what} width", w, 1)
+        check_int(f"{what} width", w, 1, MAX_WIDTH)
 
 
 # -- networks -----------------------------------------------------------------------------------
@@ -144,3 +151,102 @@ def load_state(module: Any, state: Any, path: str | Path, what: str) -> None:
         module.load_state_dict(state)
     except (RuntimeError, KeyError, ValueError, TypeError) as e:
         raise ValueError(f"{path}: the saved {what} does not fit this model ({e})") from e
+
+
+# -- checks of a loaded file ---------------------------------------------------------------------
+#: Largest weight magnitude a loaded network may hold: no network trained here comes near it, and
+#: a few layers of larger ones push the outputs past float32's range (inf, then NaN).
+WEIGHT_LIMIT = 1e6
+#: Largest |exp_avg| / sqrt(exp_avg_sq) of a loaded Adam state (any real one is under 7.3).
+ADAM_RATIO = 100.0
+
+
+def check_network(state: Any, what: str) -> None:
+    """Refuse a saved network whose weights are not all finite and within ``WEIGHT_LIMIT``
+    (loaded, NaN weights would only fail later, in ``act``)."""
+    if not isinstance(state, Mapping):
+        raise ValueError(f"{what} {shown(state)}: expected a table of weight tensors")
+    for name, t in state.items():
+        if not isinstance(t, torch.Tensor) or not t.dtype.is_floating_point:
+            raise ValueError(f"{what}.{name}: expected a tensor of weights")
+        if not bool((t.abs() <= WEIGHT_LIMIT).all()):  # NaN fails the comparison too
+            raise ValueError(
+                f"{what}.{name}: a weight is not finite or of magnitude over {WEIGHT_LIMIT:g}"
+            )
+
+
+def check_optimizer(saved: Any, fresh: torch.optim.Optimizer, what: str) -> None:
+    """Refuse a saved Adam state that ``fresh`` (built from the file's parameters) could not
+    step from: other parameter groups, or moments of another shape, not finite, a negative
+    second moment, or a step count outside 0..2**53."""
+    mine = fresh.state_dict()
+    if not isinstance(saved, Mapping) or set(saved) != set(mine):
+        raise ValueError(f"{what} {shown(saved)}: expected the fields {sorted(mine)}")
+    groups = saved["param_groups"]
+    if not isinstance(groups, list) or len(groups) != len(mine["param_groups"]):
+        raise ValueError(f"{what}.param_groups: expected {len(mine['param_groups'])} groups")
+    for i, (g, m) in enumerate(zip(groups, mine["param_groups"])):
+        if not isinstance(g, Mapping):
+            raise ValueError(f"{what}.param_groups[{i}] {shown(g)}: expected a table")
+        for key in set(g) & set(m):
+            if g[key] != m[key]:
+                raise ValueError(
+                    f"{what}.param_groups[{i}].{key}={shown(g[key])}: expected {shown(m[key])} "
+                    "(the file's own parameters)"
+                )
+    shapes = [p.shape for group in fresh.param_groups for p in group["params"]]
+    state = saved["state"]
+    if not isinstance(state, Mapping):
+        raise ValueError(f"{what}.state {shown(state)}: expected a table per parameter")
+    for k, entry in state.items():
+        _check_moments(k, entry, shapes, f"{what}.state[{shown(k)}]")
+
+
+def _check_moments(k: Any, entry: Any, shapes: list, what: str) -> None:
+    """One parameter's Adam state: ``step``, ``exp_avg``, ``exp_avg_sq`` (see check_optimizer)."""
+    if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < len(shapes):
+        raise ValueError(f"{what}: expected a parameter index in 0..{len(shapes) - 1}")
+    if not isinstance(entry, Mapping) or set(entry) != {"step", "exp_avg", "exp_avg_sq"}:
+        raise ValueError(f"{what} {shown(entry)}: expected step, exp_avg and exp_avg_sq")
+    step = entry["step"]
+    if not isinstance(step, torch.Tensor) or step.numel() != 1:
+        raise ValueError(f"{what}.step {shown(step)}: expected a one-number tensor")
+    count(float(step) if step.dtype.is_floating_point else int(step), f"{what}.step")
+    for key in ("exp_avg", "exp_avg_sq"):
+        t = entry[key]
+        if not isinstance(t, torch.Tensor) or t.shape != shapes[k] or not t.is_floating_point():
+            raise ValueError(f"{what}.{key}: expected a float tensor of shape {tuple(shapes[k])}")
+        square = key == "exp_avg_sq"  # a running mean of squares: never negative
+        if not bool(((t >= 0 if square else t == t) & torch.isfinite(t)).all()):
+            raise ValueError(f"{what}.{key}: a value is not finite{' or is < 0' if square else ''}")
+    # Adam's moments of one gradient history obey |m| <= ~7.3 sqrt(v) (Cauchy-Schwarz, betas 0.9
+    # and 0.999): a first moment far above it would step the weights to inf
+    m, v = entry["exp_avg"].double(), entry["exp_avg_sq"].double()
+    if not bool((m.abs() <= ADAM_RATIO * v.sqrt() + 1e-30).all()):
+        raise ValueError(f"{what}.exp_avg: a first moment over {ADAM_RATIO} sqrt(exp_avg_sq)")
+
+
+def check_bits(t: Any, n: int, what: str) -> None:
+    """Refuse stored states that are not rows of ``n`` bits 0/1."""
+    if not isinstance(t, torch.Tensor) or t.ndim != 2 or t.shape[1] != n:
+        raise ValueError(f"{what}: expected rows of {n} bits")
+    if not bool(((t == 0) | (t == 1)).all()):
+        raise ValueError(f"{what}: a value is not a bit 0/1")
+
+
+def check_range(t: Any, low: float, high: float, what: str) -> None:
+    """Refuse stored values outside ``[low, high]`` (NaN included)."""
+    if not isinstance(t, torch.Tensor) or not bool(((t >= low) & (t <= high)).all()):
+        raise ValueError(f"{what}: a value is outside [{low:g}, {high:g}] or not finite")
+
+
+def loaded(path: str | Path, what: str, load: Any) -> Any:
+    """``load()``, its refusals named by ``path``; anything a corrupt file makes torch, torchrl
+    or numpy raise instead (they raise many kinds) becomes a ValueError naming ``path`` and
+    ``what`` too, so a hand-edited file never reaches a traceback."""
+    try:
+        return load()
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from e
+    except (KeyError, TypeError, AttributeError, IndexError, RuntimeError, OverflowError) as e:
+        raise ValueError(f"{path}: corrupt {what} ({type(e).__name__}: {str(e)[:200]})") from e

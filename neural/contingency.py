@@ -29,17 +29,25 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from sgxcs.checks import count, is_real, shown
 from sgxcs.contingency import state_key
 
 from ._memory import Memory
 from ._torch import (
+    MAX_ROWS,
+    MAX_WIDTH,
     bits,
+    check_bits,
     check_float,
     check_hidden,
     check_int,
+    check_network,
+    check_optimizer,
+    check_range,
     child_seeds,
     load_file,
     load_state,
+    loaded,
     mlp,
     n_parameters,
     params_from_dict,
@@ -66,9 +74,9 @@ class LearnedContingencyParams:
     def __post_init__(self) -> None:
         check_hidden("hidden", self.hidden)
         check_float("lr", self.lr, 0.0, 10.0, open_low=True)
-        check_int("vocabulary", self.vocabulary, 1)
+        check_int("vocabulary", self.vocabulary, 1, MAX_WIDTH)
         check_int("batch_size", self.batch_size, 1)
-        check_int("buffer_size", self.buffer_size, 1)
+        check_int("buffer_size", self.buffer_size, 1, MAX_ROWS)
         check_int("train_every", self.train_every, 1)
         check_int("max_distance", self.max_distance, 0)
         check_float("min_probability", self.min_probability, 0.0, 1.0)
@@ -238,29 +246,59 @@ class LearnedContingency:
 
     def load(self, path: str | Path) -> None:
         """Replace this model's state with the one saved at ``path``; refuses another kind of
-        file or one saved for another task-state size."""
+        file, one saved for another task-state size, or any field out of range (NaN or huge
+        weights, signals that are not data, repeated or more than ``vocabulary``, observed
+        states that are not bits, replay rows naming no signal, counters), naming the file and
+        the field; a refused load changes nothing."""
         path = Path(path)
         data = load_file(path, FORMAT, FORMAT_VERSION, {"n_inputs": self.n_inputs})
-        try:
-            params = LearnedContingencyParams.from_dict(data["params"])
-            fresh = LearnedContingency(self.n_inputs, params, seed=self.seed)
-            load_state(fresh.net, data["net"], path, "network")
-            load_state(fresh.optimizer, data["optimizer"], path, "optimizer state")
-            fresh.memory.load_state_dict(data["memory"])
-            for packed in data["signals"]:
-                signal = _unpack_signal(packed)
-                fresh._ids[state_key(signal)] = len(fresh._signals)
-                fresh._signals.append(signal)
-            seen = data["seen"].numpy().astype(np.int8).reshape(-1, self.n_inputs)
-            fresh._seen_bits = seen
-            fresh._seen = {row.tobytes(): k for k, row in enumerate(seen)}
-            fresh.observations = int(data["observations"])
-            fresh.updates = int(data["updates"])
-        except (KeyError, TypeError, AttributeError, RuntimeError) as e:
-            raise ValueError(f"{path}: incomplete or corrupt {FORMAT} file ({e!r})") from e
-        if len(fresh._signals) > params.vocabulary:
-            raise ValueError(f"{path}: more signals than vocabulary={params.vocabulary}")
+        fresh = loaded(path, f"{FORMAT} file", lambda: self._restored(data, path))
         self.__dict__.update(fresh.__dict__)
+
+    def _restored(self, data: dict[str, Any], path: Path) -> LearnedContingency:
+        """A new model holding every saved field of ``data``, each checked first."""
+        params = LearnedContingencyParams.from_dict(data["params"])
+        fresh = LearnedContingency(self.n_inputs, params, seed=self.seed)
+        check_network(data["net"], "net")
+        load_state(fresh.net, data["net"], path, "network")
+        check_optimizer(data["optimizer"], fresh.optimizer, "optimizer")
+        load_state(fresh.optimizer, data["optimizer"], path, "optimizer state")
+        fresh._restore_signals(data["signals"])
+        fresh._restore_seen(data["seen"])
+        shapes = {"state": (self.n_inputs,), "signal": ()}
+        fresh.memory.check_state(data["memory"], shapes, "memory")
+        fresh.memory.load_state_dict(data["memory"])
+        rows = fresh.memory.rows()
+        if rows is not None:
+            check_bits(rows["state"], self.n_inputs, "memory state")
+            check_range(rows["signal"], 0, len(fresh._signals) - 1, "memory signal")
+        fresh.observations = count(data["observations"], "observations")
+        fresh.updates = count(data["updates"], "updates")
+        return fresh
+
+    def _restore_signals(self, packed: Any) -> None:
+        """The saved vocabulary: at most ``vocabulary`` distinct signals, each data."""
+        vocabulary = self.params.vocabulary
+        if not isinstance(packed, list) or len(packed) > vocabulary:
+            raise ValueError(f"signals: expected a list of at most vocabulary={vocabulary}")
+        for k, item in enumerate(packed):
+            signal = _unpack_signal(item, f"signals[{k}]")
+            key = state_key(signal)
+            if key in self._ids:
+                raise ValueError(f"signals[{k}] {shown(signal)}: repeats an earlier signal")
+            self._ids[key] = len(self._signals)
+            self._signals.append(signal)
+
+    def _restore_seen(self, seen: Any) -> None:
+        """The saved observed task states: distinct rows of bits."""
+        if not isinstance(seen, torch.Tensor) or seen.dtype != torch.int8:
+            raise ValueError(f"seen {shown(seen)}: expected an int8 tensor of observed states")
+        rows = seen.numpy().reshape(-1, self.n_inputs)
+        check_bits(torch.from_numpy(rows), self.n_inputs, "seen")
+        self._seen = {row.tobytes(): k for k, row in enumerate(rows)}
+        if len(self._seen) != len(rows):
+            raise ValueError("seen: a task state repeats")
+        self._seen_bits = rows.copy()
 
 
 def _pack_signal(signal: Any) -> Any:
@@ -275,12 +313,26 @@ def _pack_signal(signal: Any) -> Any:
     )
 
 
-def _unpack_signal(packed: dict[str, Any]) -> Any:
-    if "bits" in packed:
-        return packed["bits"].numpy().astype(np.int8)
-    if "tuple" in packed:
-        return tuple(packed["tuple"])
-    return packed["value"]
+def _plain(value: Any) -> bool:
+    """A signal's scalar as saved: a string, a bool, an int or a finite float."""
+    return isinstance(value, str | bool) or is_real(value)
+
+
+def _unpack_signal(packed: Any, what: str) -> Any:
+    """A saved signal (``_pack_signal``'s form), refused naming ``what`` unless it is data."""
+    if isinstance(packed, dict) and len(packed) == 1:
+        ((kind, v),) = packed.items()
+        if kind == "bits" and isinstance(v, torch.Tensor) and v.dtype == torch.int8:
+            if v.ndim == 1 and bool(((v == 0) | (v == 1)).all()):
+                return v.numpy().astype(np.int8)
+        if kind == "tuple" and isinstance(v, list) and all(_plain(x) for x in v):
+            return tuple(v)
+        if kind == "value" and _plain(v):
+            return v
+    raise ValueError(
+        f"{what} {shown(packed)}: expected {{'bits': int8 bits}}, {{'tuple': [...]}} or "
+        "{'value': a string or number}"
+    )
 
 
 def build(

@@ -28,9 +28,19 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from sgxcs.checks import count
+
 from ._memory import Memory
 from ._qnet import ValueNetwork, check_common
-from ._torch import check_float, check_int, finite, load_state, params_from_dict
+from ._torch import (
+    MAX_ROWS,
+    check_float,
+    check_int,
+    check_network,
+    finite,
+    load_state,
+    params_from_dict,
+)
 
 
 @dataclass(frozen=True)
@@ -61,8 +71,8 @@ class DQNParams:
         check_int("target_every", self.target_every, 1)
         if not isinstance(self.double, bool):
             raise ValueError(f"double={self.double!r}: expected true or false")
-        check_int("bootstrap_buffer_size", self.bootstrap_buffer_size, 1)
-        check_float("bootstrap_weight", self.bootstrap_weight, 0.0, float("inf"))
+        check_int("bootstrap_buffer_size", self.bootstrap_buffer_size, 1, MAX_ROWS)
+        check_float("bootstrap_weight", self.bootstrap_weight, 0.0, 1e6)
         check_int("bootstrap_batch_size", self.bootstrap_batch_size, 0)
 
     @classmethod
@@ -207,15 +217,11 @@ class DQN(ValueNetwork):
         }
 
     def _load_extra(self, data: dict[str, Any], path: Path) -> None:
+        check_network(data["target_net"], "target_net")
         load_state(self.target_net, data["target_net"], path, "target network")
-        try:
-            self.transitions.load_state_dict(data["transitions"])
-            self.bootstrap.load_state_dict(data["bootstrap"])
-        except (RuntimeError, ValueError) as e:
-            raise ValueError(
-                f"{path}: the saved replay memories do not fit this model ({e})"
-            ) from e
-        self.steps = int(data["steps"])
+        self._restore_memory(self.transitions, data["transitions"], "transitions")
+        self._restore_memory(self.bootstrap, data["bootstrap"], "bootstrap")
+        self.steps = count(data["steps"], "steps")
 
 
 def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> DQN:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import torch.nn.functional as F
 
+from sgxcs.checks import count
 from sgxcs.protocols import td_target
 
 from ._memory import Memory
@@ -123,13 +124,8 @@ class SocialMLP(ValueNetwork):
         return {"memory": self.memory.state_dict(), "samples": self.samples}
 
     def _load_extra(self, data: dict[str, Any], path: Path) -> None:
-        try:
-            self.memory.load_state_dict(data["memory"])
-        except (RuntimeError, ValueError) as e:
-            raise ValueError(
-                f"{path}: the saved replay memory does not fit this model ({e})"
-            ) from e
-        self.samples = int(data["samples"])
+        self._restore_memory(self.memory, data["memory"], "memory")
+        self.samples = count(data["samples"], "samples")
 
 
 def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> SocialMLP:

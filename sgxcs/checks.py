@@ -8,7 +8,10 @@ import operator
 import types
 import typing
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: Largest reward magnitude a model accepts. Every model's arithmetic stays finite under it:
 #: a return of up to 1e4 such rewards is 1e19, whose square (1e38) is still below float32's
@@ -152,3 +155,27 @@ def typed_fields(cls: type, values: Mapping[str, Any], what: str) -> None:
         if _accepts(annotation, value) is False:
             name = getattr(annotation, "__name__", None) or str(annotation).replace("typing.", "")
             raise ValueError(f"{what} {key}={value!r} is invalid; expected {name}")
+
+
+def generator_from_state(state: Any, what: str) -> np.random.Generator:
+    """A numpy Generator restored from a saved ``bit_generator.state`` (a PCG64 state, as
+    ``default_rng`` makes); anything else is refused naming ``what``."""
+    ok = (
+        isinstance(state, dict) and state.get("bit_generator") == "PCG64"
+        and isinstance(state.get("state"), dict)
+        and all(isinstance(state["state"].get(k), int) and not isinstance(state["state"][k], bool)
+                and 0 <= state["state"][k] < 2**128 for k in ("state", "inc"))
+        and isinstance(state.get("has_uint32"), int) and state["has_uint32"] in (0, 1)
+        and isinstance(state.get("uinteger"), int) and 0 <= state["uinteger"] < 2**32
+    )  # fmt: skip
+    import numpy as np  # here: the other checks need no numpy
+
+    rng = np.random.default_rng()
+    if ok:
+        try:
+            rng.bit_generator.state = state
+        except (TypeError, ValueError, OverflowError, KeyError):
+            ok = False
+    if not ok:
+        raise ValueError(f"{what} {shown(state)}: expected a numpy PCG64 generator state")
+    return rng

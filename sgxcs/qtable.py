@@ -31,6 +31,7 @@ from .checks import (
     bounded_reward,
     count,
     finite,
+    generator_from_state,
     is_real,
     known_fields,
     shown,
@@ -289,28 +290,6 @@ def _matrix(rows: Any, width: int, what: str) -> np.ndarray:
         return np.array(rows, dtype=np.float64).reshape(-1, width)
     except OverflowError:  # an int beyond float64's range
         raise ValueError(f"{what}: a value beyond float64's range") from None
-
-
-def generator_from_state(state: Any, what: str) -> np.random.Generator:
-    """A numpy Generator restored from a saved ``bit_generator.state`` (a PCG64 state, as
-    ``default_rng`` makes); anything else is refused naming ``what``."""
-    ok = (
-        isinstance(state, dict) and state.get("bit_generator") == "PCG64"
-        and isinstance(state.get("state"), dict)
-        and all(isinstance(state["state"].get(k), int) and not isinstance(state["state"][k], bool)
-                and 0 <= state["state"][k] < 2**128 for k in ("state", "inc"))
-        and isinstance(state.get("has_uint32"), int) and state["has_uint32"] in (0, 1)
-        and isinstance(state.get("uinteger"), int) and 0 <= state["uinteger"] < 2**32
-    )  # fmt: skip
-    rng = np.random.default_rng()
-    if ok:
-        try:
-            rng.bit_generator.state = state
-        except (TypeError, ValueError, OverflowError, KeyError):
-            ok = False
-    if not ok:
-        raise ValueError(f"{what} {shown(state)}: expected a numpy PCG64 generator state")
-    return rng
 
 
 def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> QTable:
