@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -69,16 +68,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def json_target(path: Path) -> None:
     """Refuse a ``--json`` path that cannot take a file: a folder, or under a file or a folder
-    that cannot be written (the parent is created when missing)."""
-    if path.is_dir():
-        raise ValueError(f"--json {path}: is a folder; expected a file name")
-    parent = path.parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ValueError(f"--json {path}: cannot create {parent} ({e.strerror})") from e
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ValueError(f"--json {path}: {parent} is not writable")
+    that cannot be written (``experiments.runfolder.check_output_file``; nothing is created)."""
+    from ..runfolder import check_output_file
+
+    check_output_file(path, "--json")
 
 
 def _json_default(x: Any) -> Any:

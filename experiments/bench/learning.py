@@ -291,17 +291,73 @@ def modes_of(values: list[str], config_mode: str) -> list[str]:
 
 
 def load_rows(path: Path) -> list[dict[str, Any]]:
-    """The rows a previous run stored in ``path`` (none when it is missing or unreadable)."""
-    try:
-        data = json.loads(path.read_text())
-        return [r for r in data.get("rows", []) if isinstance(r, dict)]
-    except (OSError, ValueError, AttributeError):
+    """The rows a previous run stored in ``path`` (none when it is missing), each checked
+    (``check_row``): an unreadable file or a damaged row is refused naming the file, the row and
+    the field, before any work (``--fresh`` reruns every row and replaces the file)."""
+    from sgxcs.validate import read_json
+
+    if not path.exists():
         return []
+    hint = "; rerun with --fresh to replace it"
+    try:
+        data = read_json(path, "bench --learning file")
+    except ValueError as e:
+        raise ValueError(f"{e}{hint}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("rows"), list):
+        raise ValueError(f"{path}: not a bench --learning file (expected a table of rows){hint}")
+    for i, row in enumerate(data["rows"]):
+        try:
+            check_row(row)
+        except ValueError as e:
+            raise ValueError(f"{path}: rows[{i}]: {e}{hint}") from None
+    return data["rows"]
+
+
+#: A stored row's fields besides its figures: name -> (type, minimum) (None: no minimum).
+ROW_FIELDS: dict[str, tuple[type, float | None]] = {
+    "problem": (str, None), "exploit_learning": (str, None), "system": (str, None),
+    "fingerprint": (str, None), "seed": (int, 0), "N": (int, 1), "explore_problems": (int, 1),
+    "window": (int, 1), "macro": (int, 0), "micro": (int, 0), "wall_s": (float, 0.0),
+}  # fmt: skip
+
+
+def check_row(row: Any) -> None:
+    """Refuse a stored row that the table could not be made from, naming the field: a field
+    missing or of another type, a problem, protocol or system not known, a figure that is
+    neither None nor a finite number in its range (fractions in [0, 1], counts >= 0)."""
+    from sgxcs.checks import COUNT_LIMIT, is_real, shown
+
+    if not isinstance(row, dict):
+        raise ValueError(f"{shown(row)}: expected a table of fields")
+    for key, (kind, low) in ROW_FIELDS.items():
+        if key not in row:
+            raise ValueError(f"no field {key!r}")
+        v = row[key]
+        ok = isinstance(v, str) if kind is str else is_real(v) and (
+            kind is float or (isinstance(v, int) and not isinstance(v, bool))
+        )  # fmt: skip
+        if not ok or (low is not None and not low <= v <= COUNT_LIMIT):
+            name = "an integer" if kind is int else "a number"
+            expected = "text" if kind is str else f"{name} in {low:g}..2**53"
+            raise ValueError(f"{key}={shown(v)}: expected {expected}")
+    for key, known in (("problem", DEFAULT + LONG), ("exploit_learning", EXPLOIT_LEARNING),
+                       ("system", SYSTEMS)):  # fmt: skip
+        if row[key] not in known:
+            raise ValueError(f"{key}={shown(row[key])}: expected one of {list(known)}")
+    kind = bench.problem_from_config(row["problem"]).kind
+    for key, _ in FIGURES[kind]:
+        if key not in row:
+            raise ValueError(f"no field {key!r}")
+        v = row[key]
+        high = 1.0 if key in ("accuracy_last", "optimal_fraction_last") else COUNT_LIMIT
+        if v is not None and not (is_real(v) and 0 <= v <= high):
+            raise ValueError(f"{key}={shown(v)}: expected null or a number in 0..{high:g}")
 
 
 def run(args: argparse.Namespace) -> int:
     """``sgxcs bench --learning``."""
     from .. import config as cfg
+    from ..runfolder import check_output_file
 
     names = parse_problems(args.only, args.long)
     if args.problems is not None and args.problems < 1:
@@ -324,6 +380,9 @@ def run(args: argparse.Namespace) -> int:
     plan = [(n, m) for n in names
             for m in modes_of(args.exploit_learning, cfg.load(n)["run"]["exploit_learning"])]
     path = Path(args.json) if args.json else DEFAULT_JSON
+    check_output_file(path, "--json")  # refused now, not after the work
+    if args.markdown:
+        check_output_file(Path(args.markdown), "--markdown")
     stored = [] if args.fresh else load_rows(path)
     report: dict[str, Any] = {"machine": bench.machine(), "protocol": __doc__.split("\n\n")[1],
                               "seeds": seeds, "window": args.window, "rows": []}  # fmt: skip
