@@ -199,8 +199,8 @@ def redraw(
     window = manifest["window"] if window is None else window
     smooth = manifest["smooth"] if smooth is None else smooth
     for name, v in (("window", window), ("smooth", smooth)):
-        if v < 1:
-            raise ValueError(f"--{name} {v}: expected a positive number")
+        if v < 1 or v > results.LIMIT:
+            raise ValueError(f"--{name} {v}: expected a positive number up to {results.LIMIT}")
     runs = results.load_runs(root, manifest, window)
     if not any(runs.values()):
         raise ValueError(f"{root}: no completed run yet")
@@ -307,8 +307,8 @@ def reproduce(
     load_start = os.getloadavg()[0]
     for name, v in (("runs", runs), ("problems", problems), ("window", window),
                     ("smooth", smooth)):  # fmt: skip
-        if v < 1:
-            raise ValueError(f"--{name} {v}: expected a positive number")
+        if v < 1 or v > results.LIMIT:
+            raise ValueError(f"--{name} {v}: expected a positive number up to {results.LIMIT}")
     overrides = list(overrides or [])
     resolved = results.resolve_models(list(models), problems, window, overrides)
     for o in overrides:
@@ -437,8 +437,8 @@ def _cmd_figures(args: argparse.Namespace) -> int:
         )
     for name in ("window", "smooth"):
         v = getattr(args, name)
-        if v is not None and v < 1:
-            raise ValueError(f"--{name} {v}: expected a positive number")
+        if v is not None and (v < 1 or v > results.LIMIT):
+            raise ValueError(f"--{name} {v}: expected a positive number up to {results.LIMIT}")
     with locked(root / LOCK, block=False):
         summary = redraw(root, args.window, args.smooth)
     print(json.dumps({

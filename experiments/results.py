@@ -162,8 +162,12 @@ def read_manifest(root: Path) -> dict[str, Any]:
     return manifest
 
 
+#: The largest count of problems, or window, a reproduction takes (far beyond any run's).
+LIMIT = 10**9
+
+
 def _positive_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool) and v >= 1
+    return isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= LIMIT
 
 
 def check_manifest(manifest: dict[str, Any], path: Path) -> None:
@@ -177,7 +181,7 @@ def check_manifest(manifest: dict[str, Any], path: Path) -> None:
         raise bad("format_version", str(FORMAT_VERSION))
     for key in ("problems", "window", "smooth"):
         if not _positive_int(manifest.get(key)):
-            raise bad(key, "a positive integer")
+            raise bad(key, f"a positive integer up to {LIMIT}")
     seeds = manifest.get("seeds")
     if not isinstance(seeds, list) or not seeds or not all(
         isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in seeds

@@ -414,3 +414,62 @@ def test_row13_an_edited_error_record_is_no_failure(made, tmp_path, capsys):
     (folder / "error.json").write_text("[1, 2]")
     assert main(["figures", str(root)]) == 0
     assert json.loads(capsys.readouterr().out)["runs"]["missing"] == 1
+
+
+# -- row 13, property: any one edit of a store, then `sgxcs figures` --------------------------
+
+ODD = [None, "", "x", "../x", -1, 0, 1.5, 10**30, 1e308, math.nan, math.inf, True, [], {}, [1],
+       {"a": 1}, [[]], "<missing>"]  # fmt: skip
+STORES = {
+    "sweep": ["sweep.json", "timing.json", f"runs/{RUN_CELL}/seed0/summary.json"],
+    "reproduction": ["reproduction.json", "timing.json", "runs/buttons_xcs/seed1/summary.json"],
+}
+
+
+def _mutate(data, draw) -> object:
+    """``data`` with one value somewhere in it replaced by an odd one, or a key removed."""
+    if not isinstance(data, dict | list) or not data or draw(st.integers(0, 3)) == 0:
+        return draw(st.sampled_from(ODD))
+    keys = list(data) if isinstance(data, dict) else list(range(len(data)))
+    key = keys[draw(st.integers(0, len(keys) - 1))]
+    if isinstance(data, dict) and draw(st.integers(0, 4)) == 0:
+        del data[key]
+        return data
+    data[key] = _mutate(data[key], draw)
+    return data
+
+
+try:
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+except ImportError:  # pragma: no cover - hypothesis is a dev dependency
+    st = None
+
+if st is not None:
+
+    @settings(
+        max_examples=int(os.environ.get("SGXCS_PROPERTY_EXAMPLES", "25")),
+        deadline=None,
+        derandomize="SGXCS_PROPERTY_EXAMPLES" not in os.environ,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+    )
+    @given(kind=st.sampled_from(sorted(STORES)), data=st.data())
+    def test_row13_any_edit_of_a_store_ends_in_exit_0_or_one_line(made, tmp_path_factory,
+                                                                  capsys, kind, data):  # fmt: skip
+        root = tmp_path_factory.mktemp("edit") / kind
+        shutil.copytree(made[kind], root)
+        name = data.draw(st.sampled_from(STORES[kind]))
+        path = root / name
+        edited = _mutate(json.loads(path.read_text()), data.draw)
+        path.write_text(json.dumps(edited))
+        before = snapshot(root)
+        capsys.readouterr()
+        code = main(["figures", str(root)])  # any other exception fails the test: a traceback
+        err = capsys.readouterr().err
+        assert code in (0, 2), err
+        if code == 2:
+            lines = err.strip().splitlines()
+            assert len(lines) == 1 and lines[0].startswith("sgxcs: error: "), err
+            assert snapshot(root) == before, f"a refused figures wrote files: {err}"
+        shutil.rmtree(root.parent)
