@@ -4,19 +4,36 @@ The run is the ordinary runner (``experiments.runner.execute``) into a temporary
 worker's machine; the worker returns the folder's files as bytes and the driver writes them into
 the sweep's folder. So a run's files are those of ``sgxcs run CONFIG --seed S``, the worker needs
 no access to the sweep's disk (a Ray cluster's nodes share none), and only the driver writes.
+
+The temporary folder (``sgxcs-sweep-*``) is removed however the run ends; a worker killed
+outright (SIGKILL, out of memory) cannot remove its own, so each run's process holds a lock on
+its folder while it lives, and the next run on the machine (or the driver, once its workers
+stopped) removes every such folder whose lock is free: its process is gone (:func:`reap`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import sys
 import tempfile
 import traceback
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: folders of killed workers stay
+    fcntl = None  # type: ignore[assignment]
+
 #: The file whose presence marks a run complete; the driver writes it last.
 SUMMARY = "summary.json"
+#: The prefix of a run's temporary folder (in the system's temp folder).
+SCRATCH_PREFIX = "sgxcs-sweep-"
+#: Written into a temporary folder once its process holds the folder's lock.
+_OWNED = ".owner"
 
 
 def compute(config: dict[str, Any], seed: int) -> dict[str, Any]:
@@ -32,9 +49,13 @@ def compute(config: dict[str, Any], seed: int) -> dict[str, Any]:
             first[0] = False
             limit_torch_threads()
 
-    with tempfile.TemporaryDirectory(prefix="sgxcs-sweep-") as tmp:
-        summary = execute(config, seed, Path(tmp), progress=False, on_trial=on_trial)
-        files = {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir()) if p.is_file()}
+    with scratch() as tmp:
+        summary = execute(config, seed, tmp, progress=False, on_trial=on_trial)
+        files = {
+            p.name: p.read_bytes()
+            for p in sorted(tmp.iterdir())
+            if p.is_file() and p.name != _OWNED
+        }
     if SUMMARY not in files or "trials.csv" not in files:
         raise RuntimeError(f"the run wrote no {SUMMARY} / trials.csv (files: {sorted(files)})")
     return {"files": files, "wall_s": float(summary["wall_s"])}
@@ -58,3 +79,51 @@ def limit_torch_threads() -> None:
     torch = sys.modules.get("torch")
     if torch is not None and torch.get_num_threads() != 1:
         torch.set_num_threads(1)
+
+
+@contextlib.contextmanager
+def scratch() -> Iterator[Path]:
+    """A new temporary folder for one run, removed when the block ends however it ends; this
+    process holds its lock meanwhile, so that :func:`reap` knows it is in use. The folders of
+    processes that died are removed first."""
+    reap()
+    path = Path(tempfile.mkdtemp(prefix=SCRATCH_PREFIX))
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        if fcntl is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            (path / _OWNED).write_text(f"{os.getpid()}\n")
+        yield path
+    finally:
+        shutil.rmtree(path, ignore_errors=True)
+        os.close(fd)
+
+
+def reap(folder: str | Path | None = None) -> list[Path]:
+    """Remove the run folders (``sgxcs-sweep-*`` in ``folder``, default the system's temp
+    folder) left by processes that died: those whose lock no process holds. Returns them."""
+    removed = []
+    for path in sorted(Path(folder or tempfile.gettempdir()).glob(f"{SCRATCH_PREFIX}*")):
+        if _abandoned(path):
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+    return removed
+
+
+def _abandoned(path: Path) -> bool:
+    """Did the process that made ``path`` die? Its lock is free and its mark is there (a folder
+    without the mark is one whose process has not taken the lock yet, or not one of these)."""
+    if fcntl is None:
+        return False
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError:  # gone, not a folder, or another user's
+        return False
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:  # its process holds it: in use
+            return False
+        return (path / _OWNED).is_file()
+    finally:
+        os.close(fd)
