@@ -23,7 +23,7 @@ import pytest
 
 from experiments import config as cfg
 from experiments.cli import main
-from experiments.sweep import compute
+from experiments.sweep import backends, compute
 from experiments.sweep import spec as spec_mod
 from experiments.sweep.backends import INTERRUPTED, LocalBackend, RayBackend, Task
 from experiments.sweep.driver import run_sweep
@@ -377,6 +377,41 @@ def test_a_ray_address_where_nothing_listens_is_refused_at_once(tmp_path):
     ), done.stderr
     assert "no Ray cluster answers there" in done.stderr and "ray start --head" in done.stderr
     assert not out.exists()
+
+
+class NoCluster:
+    """Ray, as far as ``RayBackend._connect`` sees it, joining a port that is no Ray cluster."""
+
+    def __init__(self) -> None:
+        self.tries: list[str | None] = []
+
+    def is_initialized(self) -> bool:
+        return False
+
+    def init(self, address: str, **options) -> None:
+        self.tries.append(os.environ.get(backends._GCS_TRIES_VAR))
+        raise ConnectionError(f"Failed to connect to Ray cluster at {address}\nmore text")
+
+
+@needs_ray
+def test_a_port_that_is_no_ray_cluster_is_tried_once_and_refused_in_one_line(monkeypatch):
+    monkeypatch.delenv(backends._GCS_TRIES_VAR, raising=False)
+    with socket.socket() as listening:  # something answers there, but not Ray
+        listening.bind(("0.0.0.0", 0))
+        listening.listen()
+        address = f"127.0.0.1:{listening.getsockname()[1]}"
+        backend = RayBackend(address)  # the address answers: accepted
+        fake = NoCluster()
+        with pytest.raises(ValueError) as e:
+            backend._connect(fake)
+        assert str(e.value).startswith(f"--address {address}: cannot join a Ray cluster there")
+        assert "\n" not in str(e.value)
+        assert fake.tries == [str(backends.GCS_TRIES)]
+        assert backends._GCS_TRIES_VAR not in os.environ  # only while joining
+        monkeypatch.setenv(backends._GCS_TRIES_VAR, "7")  # the user's own: left as it is
+        with pytest.raises(ValueError):
+            backend._connect(fake)
+        assert fake.tries[-1] == "7"
 
 
 @needs_ray

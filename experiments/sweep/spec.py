@@ -48,9 +48,10 @@ ALWAYS_SECTIONS = ("run", "env", "task")
 _UNSAFE = re.compile(r"[^A-Za-z0-9._=+,-]")
 _SWEEP_KEYS = ("name", "base", "models", "seeds", "reference")
 #: The most runs (cells x seeds) a sweep expands without ``--max-runs``: 80 times the bundled
-#: study (12 cells x 10 seeds), already days of CPU time at its ~20 s a run, while every cell is
-#: built and kept in sweep.json (~0.4 ms, ~8 KB each) before the first run starts. A grid past
-#: it is far likelier a slip (an axis too many) than a plan; the flag lifts it.
+#: study (12 cells x 10 seeds), already ~53 CPU-hours at its ~19 s a run (a day on 2 cores),
+#: while every cell is expanded and built before the first run starts (~2 ms a cell measured
+#: on a busy 2-core machine: ~20 s for 10,000 cells, silent). A grid past it is far likelier a
+#: slip (an axis too many) than a plan; ``--max-runs`` lifts it.
 MAX_RUNS = 10_000
 #: The longest cell key (a folder name): file names are limited to 255 bytes (ext4, xfs, btrfs,
 #: tmpfs, APFS), and ``configs/<key>.toml`` written atomically adds up to 19 characters; a longer
