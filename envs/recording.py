@@ -76,7 +76,13 @@ def parse_line(line: str, where: str) -> SignalRecord:
                                           "action")}  # fmt: skip
         floats = {k: float(row[k]) for k in ("time", "waited_s")}
     except ValueError as e:
-        raise ValueError(f"{where}: not a number ({e})") from None
+        raise ValueError(f"{where}: not a number ({str(e)[:80]})") from None
+    for k, v in ints.items():  # counts and 0-based indices, never past int64 in numpy
+        if not 0 <= v <= 2**53:
+            raise ValueError(f"{where}: {k} {v}: expected an integer in 0..2**53")
+    for k, v in floats.items():
+        if not 0.0 <= v < 1e12:  # seconds (Unix time or a wait); NaN fails too
+            raise ValueError(f"{where}: {k} {row[k][:40]!r}: expected seconds >= 0, finite")
     head = row["head"]
     if head == NONE:
         if row["pointing"] != "":

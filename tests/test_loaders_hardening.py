@@ -114,6 +114,22 @@ def test_a_model_name_is_only_ever_a_registry_key(name):
         build_model({"model": name}, 4, 2, 0)
 
 
+@pytest.mark.parametrize("column, value", [("time", "nan"), ("waited_s", "-1"),
+                                           ("colour", "-1"), ("problem", str(10**30))])
+def test_a_recorded_session_line_out_of_range_is_refused_naming_file_and_line(tmp_path, column,
+                                                                              value):  # fmt: skip
+    from envs.recording import COLUMNS, SignalRecord, header, read_signal_log
+    from envs.signals import Signal
+
+    good = SignalRecord(0, 0, 0, 1.7e9, 1.5, (0, 1, 2), Signal("nod", 1), 3).line()
+    parts = good.rstrip("\n").split(",")
+    parts[COLUMNS.index(column)] = value
+    f = tmp_path / "signals.csv"
+    f.write_text(header() + ",".join(parts) + "\n")
+    with pytest.raises(ValueError, match=rf"{f}:2: {column} "):
+        read_signal_log(f)
+
+
 # -- row 13: model files --------------------------------------------------------------------------
 def _paths(data, prefix=()):
     """Every field of a JSON-like value, as a path of keys (the first item of each list)."""
