@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt as e:  # Ctrl-C: one line, no traceback, the shell's code 130
-        print(f"sgxcs: {e or 'interrupted'}", file=sys.stderr, flush=True)
+        print(f"sgxcs: {str(e) or 'interrupted'}", file=sys.stderr, flush=True)
         return 130
     except (ValueError, FileNotFoundError) as e:
         print(f"sgxcs: error: {_one_line(e)}", file=sys.stderr)

@@ -92,6 +92,15 @@ def test_every_command_refuses_set_bogus_showing_the_form(argv, tmp_path, capsys
     assert not out.exists()
 
 
+def test_a_bare_ctrl_c_says_interrupted_not_an_empty_line(monkeypatch, capsys):
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("experiments.sweep.command._cmd_sweep", interrupted)
+    assert main(["sweep", "engagement_consistency"]) == 130
+    assert capsys.readouterr().err == "sgxcs: interrupted\n"
+
+
 # -- the grid's size (row 6) ------------------------------------------------------------------
 
 
