@@ -1,10 +1,19 @@
 """A run folder's lock and its record of what it holds.
 
 One writer at a time: every command that writes a folder (``sgxcs run``, ``reproduce``,
-``compare``, ``figures``) holds an exclusive ``flock`` on its ``.lock`` file (released when the
-process dies, even by SIGKILL). A completed run is one whose ``summary.json`` records its config,
-its seed and, for every file it wrote, the size and SHA-256 (and the row count of
-``trials.csv``), and whose files still match: anything else is not trusted (``verify``).
+``compare``, ``sweep``, ``figures``, ``teach``) holds an exclusive ``flock`` on its ``.lock`` file
+(released when the process dies, even by SIGKILL). A completed run is one whose ``summary.json``
+records its config, its seed and, for every file it wrote, the size and SHA-256 (and the row
+count of ``trials.csv``), and whose files still match: anything else is not trusted (``verify``;
+``resume_check`` and ``trusted`` are the one rule of a reproduction and a study: a resume redoes
+a damaged run saying so, a reader refuses it naming the file).
+
+Every folder a command writes says what it is in ``.sgxcs.json`` (``claim``): a run, a study
+(``sgxcs sweep``), a reproduction or a teaching session, and for a run of a study or a
+reproduction, the folder that owns it; a writer refuses a folder of another kind or owner before
+any work (``check_claim``). Folders of older sgxcs versions, without the mark, are known by the
+files each kind writes. ``check_output_folder`` / ``check_output_file`` refuse, before any
+work, an output that could not be written.
 """
 
 from __future__ import annotations

@@ -1,11 +1,14 @@
 """Running a sweep: the missing runs through a backend, each result written as it arrives, then
 the tables, figures and report (``redraw``, also what ``sgxcs figures DIR`` does for a sweep).
 
-Resumption: a run is done when its folder holds a complete run of its cell's config and seed;
-those are never redone. Only the driver writes into the folder, each file atomically and a
-run's ``summary.json`` last, so a sweep killed at any moment (even by SIGKILL; local workers die
-with it) leaves no half-written file under a final name, and the same command started again
-computes the missing runs only. One sweep at a time writes into a folder (a lock).
+Resumption: a run is done when its folder holds a complete run of its cell's config and seed whose
+files match their record; those are never redone, a damaged one is redone saying so (the rule of a
+reproduction, ``runfolder.resume_check``). The folder, and each run folder, is claimed
+(``runfolder.claim``) before any write; a folder of another kind is refused. Only the driver writes
+into the folder, each file atomically and a run's ``summary.json`` last, so a sweep killed at any
+moment (even by SIGKILL; local workers die with it) leaves no half-written file under a final name,
+and the same command started again computes the missing runs only. One sweep at a time writes into
+a folder (a lock).
 """
 
 from __future__ import annotations

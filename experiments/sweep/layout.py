@@ -3,20 +3,25 @@
 Layout of ``DIR``::
 
     sweep.json             the manifest: the spec, every cell's resolved config, the seeds
-    configs/<cell>.toml    each cell's resolved config (``sgxcs run`` it to redo one run)
+    .sgxcs.json            the folder's mark: a study (``experiments.runfolder.claim``)
+    configs/<cell>.toml    each cell's resolved config (``sgxcs run`` it, elsewhere, to redo
+                           one run)
     runs/<cell>/seed<k>/   an ordinary run (the files of ``sgxcs run``: trials.csv,
-                           summary.json, the models); error.json instead when it failed
+                           summary.json, the models), marked as the study's own (no other
+                           command writes there); error.json instead when it failed
     table.csv              one row per run (every axis value, seed, outcome)
     cells.csv              one row per cell: statistics, the test against the reference cell
     summary.json           the two tables and the tests as JSON
     timing.json            the wall time of each `sgxcs sweep` into DIR
     fig_*.png  report.md
 
-A run is complete when its ``summary.json`` is there and holds the cell's config and the seed
-(``experiments.runner.completed``); the driver writes it last. A spec that changed never mixes
-with old results: a run folder holding a complete run of another config is refused by name
-(:func:`check_conflicts`), and runs of cells or seeds the spec no longer has are left alone and
-left out of the tables.
+A run is complete when its ``summary.json`` is there, holds the cell's config and the seed, and
+every file matches its record (``experiments.runfolder.verify``); the driver writes it last. A
+damaged run is redone by ``sgxcs sweep`` (saying so) and refused by ``sgxcs figures``, as in a
+reproduction. Every field of ``sweep.json`` a reader uses is checked (:func:`check_manifest`). A
+spec that changed never mixes with old results: a run folder holding a complete run of another
+config is refused by name (:func:`check_conflicts`), and runs of cells or seeds the spec no longer
+has are left alone and left out of the tables.
 """
 
 from __future__ import annotations
