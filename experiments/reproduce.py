@@ -13,7 +13,10 @@ byte-identical ``trials.csv`` files). Every file is written under a temporary na
 so a reproduction killed at any moment (even by SIGKILL) leaves no half-written file under a
 final name, and the same command started again finishes the missing runs only. Workers die with
 the process that started them (Linux), and each run holds a lock on its folder, so a run is
-never written by two processes at once. Ctrl-C stops the workers at once (exit code 130).
+never written by two processes at once. Ctrl-C stops the workers at once (exit code 130). The
+folder is claimed as a reproduction, and each run folder as its own (``runfolder.claim``), before
+any write: a study, a run or a teaching session given as ``--out`` is refused by name, and
+``sgxcs figures`` refuses a folder that is neither a study nor a reproduction.
 """
 
 from __future__ import annotations
