@@ -143,6 +143,9 @@ def test_row3_a_writer_refuses_a_folder_of_another_kind_or_owner(
     if not marked:
         for kind in ("run", "sweep", "reproduction"):
             unmark(tmp_path / kind)
+    else:  # as sgxcs teach marks its folder
+        mark = {"kind": "teaching session", "part_of": None}
+        (tmp_path / "session" / runfolder.MARK).write_text(json.dumps(mark))
     here = {k: tmp_path / k for k in ("run", "sweep", "reproduction", "session")}
     folder = _target(here, target)
     before = {k: snapshot(p) for k, p in here.items()}
