@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import http.client
+import json
 import time
 from pathlib import Path
+from urllib.parse import urlsplit
 
 from experiments import config as cfg
 from experiments.teach.folder import SessionFolder
@@ -66,3 +69,36 @@ def teach(session: Session, timeout: float = 60.0) -> list[tuple[int, str, int]]
         given.append((w["call"], head, button - 1))
     assert session.ended, "the session did not end in time"
     return given
+
+
+class Client:
+    """Plain HTTP to the server, with any headers (a browser would not let us forge them)."""
+
+    def __init__(self, url: str) -> None:
+        parts = urlsplit(url)
+        self.host, self.port = parts.hostname, parts.port
+        self.base = parts.path  # /TOKEN/
+
+    def request(self, method: str, path: str, body: bytes | None = None,
+                headers: dict[str, str] | None = None) -> tuple[int, dict]:  # fmt: skip
+        conn = http.client.HTTPConnection(self.host, self.port, timeout=30)
+        try:
+            conn.request(method, path, body=body, headers=headers or {})
+            r = conn.getresponse()
+            data = r.read()
+            try:
+                return r.status, json.loads(data)
+            except json.JSONDecodeError:
+                return r.status, {"text": data.decode()}
+        finally:
+            conn.close()
+
+    def state(self, since: int = -1, wait: float = 0) -> dict:
+        status, body = self.request("GET", f"{self.base}api/state?since={since}&wait={wait}")
+        assert status == 200, body
+        return body
+
+    def send(self, msg, headers: dict[str, str] | None = None) -> tuple[int, dict]:
+        body = msg if isinstance(msg, bytes) else json.dumps(msg).encode()
+        return self.request("POST", f"{self.base}api/message", body,
+                            {"Content-Type": "application/json", **(headers or {})})  # fmt: skip

@@ -5,7 +5,6 @@ its folder."""
 from __future__ import annotations
 
 import http.client
-import json
 import os
 import re
 import signal
@@ -13,10 +12,9 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from urllib.parse import urlsplit
 
 import pytest
-from teach_helpers import open_session, right_signal, wait_for, waiting
+from teach_helpers import Client, open_session, right_signal, wait_for, waiting
 
 pytest.importorskip("aiohttp")
 
@@ -24,39 +22,6 @@ from experiments.cli import main  # noqa: E402
 from experiments.teach.server import MESSAGE_BURST, Server  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-class Client:
-    """Plain HTTP to the server, with any headers (a browser would not let us forge them)."""
-
-    def __init__(self, url: str) -> None:
-        parts = urlsplit(url)
-        self.host, self.port = parts.hostname, parts.port
-        self.base = parts.path  # /TOKEN/
-
-    def request(self, method: str, path: str, body: bytes | None = None,
-                headers: dict[str, str] | None = None) -> tuple[int, dict]:  # fmt: skip
-        conn = http.client.HTTPConnection(self.host, self.port, timeout=30)
-        try:
-            conn.request(method, path, body=body, headers=headers or {})
-            r = conn.getresponse()
-            data = r.read()
-            try:
-                return r.status, json.loads(data)
-            except json.JSONDecodeError:
-                return r.status, {"text": data.decode()}
-        finally:
-            conn.close()
-
-    def state(self, since: int = -1, wait: float = 0) -> dict:
-        status, body = self.request("GET", f"{self.base}api/state?since={since}&wait={wait}")
-        assert status == 200, body
-        return body
-
-    def send(self, msg, headers: dict[str, str] | None = None) -> tuple[int, dict]:
-        body = msg if isinstance(msg, bytes) else json.dumps(msg).encode()
-        return self.request("POST", f"{self.base}api/message", body,
-                            {"Content-Type": "application/json", **(headers or {})})  # fmt: skip
 
 
 @pytest.fixture

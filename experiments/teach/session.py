@@ -387,7 +387,8 @@ class Session:
             self._run()
             reason = "all the config's problems are done"
         except SessionEnded:
-            reason = "ended by the teacher"
+            reason = ("ended by the teacher" if self._live
+                      else "ended during the replay; the session folder is as it was")  # fmt: skip
         except ReplayError as e:  # the recording is not this session's: nothing was written
             log.error("the session stopped: %s", e)
             self.replay_failed = True
