@@ -80,9 +80,9 @@ def _teach(out: Path, *extra: str) -> list[str]:
 
 
 def _start(out: Path, stderr) -> tuple[subprocess.Popen, Client]:
-    """``sgxcs teach --out OUT`` in a subprocess (a 60 s step: it writes nothing meanwhile)."""
+    """``sgxcs teach --out OUT`` in a subprocess (a 600 s step: it writes nothing meanwhile)."""
     cmd = [sys.executable, "-m", "experiments", "teach", "--out", str(out), "--no-browser",
-           "--set", "run.problems=30", "--delay", "60"]  # fmt: skip
+           "--set", "run.problems=30", "--delay", "600"]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=stderr,
                             text=True)  # fmt: skip

@@ -9,7 +9,7 @@
   problem (``experiments.runner.save_models``, atomic);
 - ``replay.toml``: the config that replays the session (``[teacher] kind = "recorded"``,
   ``path = "."``), so that ``sgxcs run SESSION/replay.toml --seed SEED`` gives the same trials;
-- ``teach.log``: the server's log (start, stop, refused requests);
+- ``teach.log``: the server's log (start, stop, refused requests, a flood of them counted);
 - ``.lock`` and ``.sgxcs.json`` (``experiments.runfolder``): one server at a time holds the
   folder's lock for the whole session; the mark says the folder is a teaching session.
 
