@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments import stats
-from experiments.reproduce import reproduce
-from experiments.results import resolve_models, run_dir, split_spec
-from experiments.runner import read_trials
+from experiments.analysis import stats
+from experiments.paper.reproduce import reproduce
+from experiments.paper.results import resolve_models, run_dir, split_spec
+from experiments.run.execute import read_trials
 from sgxcs.files import write_text_atomic
 
 MODELS = (
@@ -171,7 +171,7 @@ def figure(rows: list, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from experiments.figures import save_png
+    from experiments.paper.figures import save_png
 
     fig, ax = plt.subplots(figsize=(10, 5))
     labels = list(dict.fromkeys(r["model"] for r in rows))

@@ -5,7 +5,7 @@
     python benchmarks/neural_must_show.py rules buttons_sgxcs_qvalue --seed 0
     python benchmarks/neural_must_show.py contingency --runs 10
 
-``convergence`` runs every config for seeds 0..runs-1 (``experiments.runner.execute``, results
+``convergence`` runs every config for seeds 0..runs-1 (``experiments.run.execute.execute``, results
 kept under --out so a rerun reuses them), prints problems to convergence (median, min, max,
 number converged; a run that never converged counts as its number of problems) and, for each
 ``--pair A:B``, the one-sided Mann-Whitney U test "A converges in fewer problems than B" and the
@@ -33,8 +33,8 @@ def _one(args: tuple[str, list[str], int, str]) -> tuple[str, int, int | None, i
     import torch
 
     torch.set_num_threads(1)
-    from experiments import config as cfg
-    from experiments.runner import execute
+    from experiments.run import config as cfg
+    from experiments.run.execute import execute
 
     name, overrides, seed, out = args
     config = cfg.load(name, overrides)
@@ -86,10 +86,10 @@ def cmd_rules(a: argparse.Namespace) -> None:
     import torch
 
     torch.set_num_threads(1)
-    from experiments import config as cfg
-    from experiments.build import build
-    from experiments.metrics import convergence_problem
-    from experiments.runner import iterate
+    from experiments.run import config as cfg
+    from experiments.run.build import build
+    from experiments.run.execute import iterate
+    from experiments.run.metrics import convergence_problem
 
     config = cfg.load(a.config, a.set)
     run = build(config, a.seed)
@@ -136,9 +136,9 @@ def _agreement(seed: int, problems: int, mode: str):
     import torch
 
     torch.set_num_threads(1)
-    from experiments import config as cfg
-    from experiments.build import build
-    from experiments.runner import iterate
+    from experiments.run import config as cfg
+    from experiments.run.build import build
+    from experiments.run.execute import iterate
     from sgxcs.contingency import CountContingency
 
     config = cfg.load("buttons_sgxcs_learned",

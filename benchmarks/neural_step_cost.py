@@ -5,7 +5,7 @@
 Two tables:
 
 - runs: each bundled config (and a few combinations) run for --problems problems through
-  ``experiments.runner.iterate`` (learning and test problems alternating, as in the paper):
+  ``experiments.run.execute.iterate`` (learning and test problems alternating, as in the paper):
   wall time per problem and per environment step, everything included (agent, teacher,
   contingency, both models, the environment);
 - calls: each model's protocol calls timed alone on button-task inputs (a model first trained by
@@ -46,7 +46,7 @@ RUNS: list[tuple[str, str, dict]] = [
 
 def load_config(name: str, sections: dict, problems: int) -> dict:
     """A bundled config with whole sections replaced and the number of problems set."""
-    from experiments import config as cfg
+    from experiments.run import config as cfg
 
     config = cfg.load(name)
     config.update(sections)
@@ -55,8 +55,8 @@ def load_config(name: str, sections: dict, problems: int) -> dict:
 
 
 def time_run(name: str, sections: dict, problems: int, seed: int = 0) -> dict:
-    from experiments.build import build
-    from experiments.runner import iterate
+    from experiments.run.build import build
+    from experiments.run.execute import iterate
 
     config = load_config(name, sections, problems)
     run = build(config, seed)
@@ -80,8 +80,8 @@ def _per_call(f, n: int) -> float:
 
 def time_calls(n: int) -> dict:
     """Each protocol call of each model alone, on trained models."""
-    from experiments.build import build
-    from experiments.runner import iterate
+    from experiments.run.build import build
+    from experiments.run.execute import iterate
 
     out: dict[str, dict[str, float]] = {}
     config = load_config("buttons_dqn_mlp_qvalue", {}, 400)

@@ -4,7 +4,7 @@
     python benchmarks/profile_run.py mux11 --set run.problems=20000 --top 25
     python benchmarks/profile_run.py woods2 --sort cumulative
 
-The run goes through ``experiments.runner.execute`` exactly as ``sgxcs run`` does (gymnasium env,
+The run goes through ``experiments.run.execute.execute`` exactly as ``sgxcs run`` does (gymnasium env,
 encoder, agent, runner, trials.csv in a temporary folder). A short unprofiled run first loads the
 compiled kernels from numba's cache, so the profile shows the steady state. Compiled (numba)
 kernels appear as single entries: their time is the kernel's whole time.
@@ -23,8 +23,8 @@ from pathlib import Path
 
 
 def profile(name: str, overrides: list[str], seed: int, top: int, sort: str) -> str:
-    from experiments import config as cfg
-    from experiments.runner import execute
+    from experiments.run import config as cfg
+    from experiments.run.execute import execute
 
     config = cfg.load(name, overrides)
     with tempfile.TemporaryDirectory(prefix="sgxcs-profile-") as tmp:

@@ -19,7 +19,7 @@ identical child, +k from action-set subsumption) and how many accurate-looking o
 ``sweep`` runs every candidate (a name and a comma-separated list of ``--set`` overrides) on the
 multiplexers (explore problems to the 1000-streak) and on the mazes (mean steps of the last
 1000 exploit problems) with each seed, sequentially, and prints candidate x benchmark medians
-and the per-seed figures. Mazes go through ``experiments.runner.execute`` (``sgxcs run``).
+and the per-seed figures. Mazes go through ``experiments.run.execute.execute`` (``sgxcs run``).
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ from numba import njit
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from experiments import bench  # noqa: E402
-from experiments import config as cfg  # noqa: E402
 from experiments.bench.learning import streak  # noqa: E402  (the learning bench's criterion)
+from experiments.run import config as cfg  # noqa: E402
 
 REWARD = 1000.0
 
@@ -369,8 +369,8 @@ def print_rows(rows: list[dict[str, Any]]) -> None:
 # -- mazes ------------------------------------------------------------------------------------
 def diagnose_maze(args: argparse.Namespace) -> int:
     """The greedy policy at the end of a maze run, cell by cell, against the true Q values."""
-    from experiments.build import build
-    from experiments.runner import iterate
+    from experiments.run.build import build
+    from experiments.run.execute import iterate
 
     overrides = list(args.set) + [f'run.exploit_learning="{args.exploit_learning}"']
     config = cfg.load(args.config, overrides)
@@ -449,7 +449,7 @@ def measure(bench_name: str, seed: int, overrides: list[str]) -> dict[str, Any]:
         model, _, outcomes, _ = mux_run(bench_name, seed, overrides)
         return {"value": streak(outcomes), "accuracy_last_1000": statistics.fmean(outcomes[-1000:]),
                 "macro": model.size()}  # fmt: skip
-    from experiments.runner import execute
+    from experiments.run.execute import execute
 
     _, name, learning = next(m for m in MAZES if m[0] == bench_name)
     config = cfg.load(name, list(overrides) + [f'run.exploit_learning="{learning}"'])

@@ -1,3 +1,3 @@
-from .cli import entry
+from experiments.cli import entry
 
 entry()

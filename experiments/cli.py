@@ -15,12 +15,12 @@ import sys
 #: ``add_commands(subparsers)``, which adds its parsers with ``set_defaults(func=...)``. A new
 #: command is a module with that function, listed here.
 COMMANDS = (
-    "experiments.run_command",  # run
-    "experiments.reproduce",  # reproduce, compare, figures
-    "experiments.sweep.command",  # sweep
+    "experiments.commands.run",  # run
+    "experiments.paper.reproduce",  # reproduce, compare, figures
+    "experiments.commands.study",  # sweep
     "experiments.diagnose",  # diagnose
     "experiments.bench",  # bench
-    "experiments.teach.command",  # teach (its web server loads only when run)
+    "experiments.commands.teach",  # teach (its web server loads only when run)
 )
 
 

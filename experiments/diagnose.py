@@ -28,11 +28,10 @@ from typing import Any
 
 import numpy as np
 
+from experiments.run.build import Run, build
+from experiments.run.execute import Trial, iterate
+from experiments.run.metrics import headline
 from sgxcs.files import write_text_atomic
-
-from .build import Run, build
-from .metrics import headline
-from .runner import Trial, iterate
 
 PROBE_COLUMNS = (
     "problem", "greedy_optimal", "task_err_press", "task_err_gaze_target", "task_err_gaze_other",
@@ -205,7 +204,7 @@ def draw(out: Path, runs: dict[int, list[dict]], title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .figures import save_png
+    from experiments.paper.figures import save_png
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     for seed, rows in runs.items():
@@ -232,9 +231,9 @@ def draw(out: Path, runs: dict[int, list[dict]], title: str) -> None:
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
-    from . import config as cfg
-    from . import runfolder
-    from .cli import check_seed
+    from experiments.cli import check_seed
+    from experiments.run import config as cfg
+    from experiments.run import folder as runfolder
 
     config = cfg.load(args.config, args.set)
     if args.every < 1:

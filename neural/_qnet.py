@@ -65,7 +65,7 @@ class ValueNetwork:
 
     FORMAT = "sgxcs.neural"
     FORMAT_VERSION = 1
-    #: file suffix for ``experiments.runner.save_models`` (``save`` writes torch, not JSON)
+    #: file suffix for ``experiments.run.execute.save_models`` (``save`` writes torch, not JSON)
     save_suffix = ".pt"
 
     def __init__(self, n_inputs: int, n_actions: int, params: Any, seed: int | None = None):

@@ -338,7 +338,7 @@ def _unpack_signal(packed: Any, what: str) -> Any:
 def build(
     params: dict[str, Any], n_inputs: int, n_signal_bits: int, seed: int
 ) -> LearnedContingency:
-    """The ``contingency.model = "learned"`` builder of ``experiments.build``: params are
+    """The ``contingency.model = "learned"`` builder of ``experiments.run.build``: params are
     ``LearnedContingencyParams`` fields (``n_signal_bits`` is not needed: the vocabulary is
     built from the signals observed)."""
     return LearnedContingency(n_inputs, LearnedContingencyParams.from_dict(params), seed=seed)

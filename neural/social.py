@@ -129,7 +129,7 @@ class SocialMLP(ValueNetwork):
 
 
 def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> SocialMLP:
-    """The ``model = "mlp"`` builder of ``experiments.build``: params are ``SocialMLPParams``
+    """The ``model = "mlp"`` builder of ``experiments.run.build``: params are ``SocialMLPParams``
     fields."""
     return SocialMLP(n_inputs, n_actions, SocialMLPParams.from_dict(params), seed=seed)
 

@@ -4,7 +4,7 @@ Model and a Contingency Model.
 XCS, RBXCS and SGXCS are configurations of this one agent: no social model (or a silent teacher)
 gives XCS; a "teacher" whose signal is the task state itself gives RBXCS; a simulated human gives
 SGXCS. The agent sees bit vectors only (task states and encoded signals); the environment loop
-that calls it lives in ``experiments.runner``.
+that calls it lives in ``experiments.run.execute``.
 
 One step of a learning problem is ``step`` (lines 1-13) then ``feedback`` (lines 15-18).
 """

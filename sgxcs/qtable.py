@@ -293,7 +293,7 @@ def _matrix(rows: Any, width: int, what: str) -> np.ndarray:
 
 
 def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> QTable:
-    """The ``model = "qtable"`` builder of ``experiments.build``: params are ``QTableParams``
+    """The ``model = "qtable"`` builder of ``experiments.run.build``: params are ``QTableParams``
     fields."""
     return QTable(n_inputs, n_actions, QTableParams.from_dict(params), seed=seed)
 

@@ -91,9 +91,9 @@ class Sandbox:
 def _serve() -> None:
     import experiments.cli  # noqa: F401  (warm: imported once, shared by every child)
     import experiments.diagnose  # noqa: F401
-    import experiments.reproduce  # noqa: F401
-    import experiments.runner  # noqa: F401
-    import experiments.sweep.driver  # noqa: F401
+    import experiments.paper.reproduce  # noqa: F401
+    import experiments.run.execute  # noqa: F401
+    import experiments.study.engine  # noqa: F401
 
     with contextlib.suppress(ImportError):
         import experiments.teach.server  # noqa: F401  (aiohttp)

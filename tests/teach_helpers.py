@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 from urllib.parse import urlsplit
 
-from experiments import config as cfg
+from experiments.run import config as cfg
 from experiments.teach.folder import SessionFolder
 from experiments.teach.session import Session
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments import config as cfg
-from experiments.runner import iterate
+from experiments.run import config as cfg
+from experiments.run.execute import iterate
 from sgxcs.agent import AgentConfig, SociallyGuidedAgent
 from sgxcs.config import XCSConfig
 from sgxcs.contingency import CountContingency

@@ -20,8 +20,8 @@ from cli_sandbox import Sandbox
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from experiments import config as cfg
-from experiments import runfolder
+from experiments.run import config as cfg
+from experiments.run import folder as runfolder
 from sgxcs.xcs import XCS
 
 HERE = Path(__file__).resolve().parent

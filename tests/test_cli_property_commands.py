@@ -27,7 +27,7 @@ from cli_sandbox import Sandbox
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from experiments import runfolder
+from experiments.run import folder as runfolder
 
 EXAMPLES = int(os.environ.get("SGXCS_PROPERTY_EXAMPLES", "12"))
 SEARCH = "SGXCS_PROPERTY_EXAMPLES" in os.environ

@@ -109,8 +109,8 @@ def test_unknown_config_is_refused(tmp_path, capsys):
 
 
 def test_a_folder_named_like_a_bundled_config_or_spec_does_not_shadow_it(tmp_path, monkeypatch):
-    from experiments import config as cfg
-    from experiments.sweep.spec import resolve_spec_path
+    from experiments.run import config as cfg
+    from experiments.study.spec import resolve_spec_path
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "mux6").mkdir()
@@ -123,7 +123,7 @@ def test_a_folder_named_like_a_bundled_config_or_spec_does_not_shadow_it(tmp_pat
     (tmp_path / "folder").mkdir()
     with pytest.raises(ValueError, match="config folder: not a readable TOML file"):
         cfg.load("folder")
-    from experiments.sweep.spec import load_spec
+    from experiments.study.spec import load_spec
 
     with pytest.raises(ValueError, match="sweep spec folder: not a readable TOML file"):
         load_spec("folder")

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from experiments import runfolder
 from experiments.cli import main
+from experiments.run import folder as runfolder
 
 SPEC = """
 [sweep]
@@ -263,7 +263,7 @@ def test_row12_diagnose_out_checked_before_the_work(tmp_path, capsys, monkeypatc
 
 
 def test_row12_sweep_out_checked_before_the_work(made, tmp_path, capsys, monkeypatch):
-    import experiments.sweep.driver as driver
+    import experiments.study.engine as driver
 
     monkeypatch.setattr(driver, "run_sweep", _no_work)
     f = tmp_path / "afile"

@@ -35,7 +35,7 @@ def test_size_settings_reach_only_xcs_task_models(gmap):
 
 
 def test_map_rows_name_models_by_their_listed_spec(gmap, tmp_path):
-    from experiments.reproduce import reproduce
+    from experiments.paper.reproduce import reproduce
 
     models = ["xcs", "buttons_qtable"]
     for n in (5, 10):

@@ -23,9 +23,11 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from experiments import bench, reproduce, results, runfolder
+from experiments import bench
 from experiments.cli import main
-from experiments.runner import completed, read_trials
+from experiments.paper import reproduce, results
+from experiments.run import folder as runfolder
+from experiments.run.execute import completed, read_trials
 from sgxcs.checks import REWARD_LIMIT, bounded_reward
 from sgxcs.config import XCSConfig
 from sgxcs.qtable import QTable, QTableParams
@@ -464,8 +466,8 @@ def test_row7_a_garbage_trials_csv_names_the_file(reproduction, tmp_path, capsys
 
 
 def test_row1_a_replaced_run_leaves_no_file_of_the_old_one(tmp_path):
-    from experiments import config as cfg
-    from experiments.runner import execute
+    from experiments.run import config as cfg
+    from experiments.run.execute import execute
 
     out = tmp_path / "c"
     sgxcs = cfg.load("buttons_sgxcs", ["run.problems=20"])

@@ -3,9 +3,9 @@ explore (``run.exploit_learning``, ``run.exploration``)."""
 
 import pytest
 
-from experiments import config as cfg
-from experiments.build import build
-from experiments.runner import iterate
+from experiments.run import config as cfg
+from experiments.run.build import build
+from experiments.run.execute import iterate
 
 
 def spied(name: str, overrides: list[str], seed: int = 0):

@@ -23,8 +23,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from experiments.build import build_model, env_spec, make_env
 from experiments.cli import main
+from experiments.run.build import build_model, env_spec, make_env
 from sgxcs import XCS, XCSConfig
 from sgxcs.qtable import QTable
 
@@ -48,7 +48,8 @@ def _python(code: str) -> subprocess.CompletedProcess:
 def test_a_module_env_id_is_refused_and_its_module_never_imported():
     code = """
 import sys
-from experiments import build, parameters
+from experiments.run import build
+from experiments.paper import table1 as parameters
 from experiments.bench import problems
 from experiments.teach import session
 cfg = {"run": {"env": "this:ButtonPress-v0"}, "env": {}, "social": {"model": "xcs"}}
@@ -108,7 +109,7 @@ def test_a_users_own_env_registers_itself_and_is_named_by_its_id():
         del gym.registry["mine/Bits-v0"]
 
 
-@pytest.mark.parametrize("name", ["os:system", "experiments.build:build_xcs", ["xcs"], 7])
+@pytest.mark.parametrize("name", ["os:system", "experiments.run.build:build_xcs", ["xcs"], 7])
 def test_a_model_name_is_only_ever_a_registry_key(name):
     with pytest.raises(ValueError, match=r"model=.*expected one of \['dqn', 'mlp', 'qtable'"):
         build_model({"model": name}, 4, 2, 0)

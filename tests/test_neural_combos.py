@@ -30,9 +30,9 @@ def test_torch_is_imported_only_by_neural_submodules():
 
 torch = pytest.importorskip("torch")
 
-from experiments import config as cfg  # noqa: E402
-from experiments.build import build  # noqa: E402
-from experiments.runner import execute, iterate  # noqa: E402
+from experiments.run import config as cfg  # noqa: E402
+from experiments.run.build import build  # noqa: E402
+from experiments.run.execute import execute, iterate  # noqa: E402
 
 pytestmark = pytest.mark.neural
 

@@ -102,8 +102,8 @@ def test_checks():
 
 
 def test_button_task_converges(tmp_path):
-    from experiments import config as cfg
-    from experiments.runner import execute
+    from experiments.run import config as cfg
+    from experiments.run.execute import execute
 
     config = cfg.load("buttons_qtable", ["run.problems=3000"])
     summary = execute(config, 0, tmp_path / "run", progress=False)

@@ -11,8 +11,9 @@ import pytest
 import envs
 from envs import teacher as teachers
 from envs.encoding import BinaryEncoder, SignalEncoder, TaskStateEncoder
-from experiments import build, cli
-from experiments import config as cfg
+from experiments import cli
+from experiments.run import build
+from experiments.run import config as cfg
 from sgxcs.agent import SociallyGuidedAgent
 from sgxcs.contingency import CountContingency
 from sgxcs.protocols import Contingency
@@ -87,7 +88,7 @@ def test_every_command_is_registered_through_the_module_list():
 
 
 def test_table_1_is_read_from_the_preset_and_the_env(monkeypatch):
-    from experiments import parameters
+    from experiments.paper import table1 as parameters
     from sgxcs import config as xcs_config
 
     values = dict(zip((f for _, _, f in parameters.TABLE1), parameters.paper_values()))
@@ -99,7 +100,7 @@ def test_table_1_is_read_from_the_preset_and_the_env(monkeypatch):
 
 def test_the_table_2_check_reads_the_signal_layout_from_the_encoder():
     from envs.encoding import HEAD_BITS, n_buttons_of_signal
-    from experiments import table2
+    from experiments.paper import table2
 
     assert (table2.NOD, table2.SHAKE) == (HEAD_BITS["nod"], HEAD_BITS["shake"])
     assert n_buttons_of_signal(SignalEncoder(5).n_bits) == 5

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from experiments import figures, reproduce, results
 from experiments.cli import main
-from experiments.metrics import convergence_problem
-from experiments.runner import read_trials
+from experiments.paper import figures, reproduce, results
+from experiments.run.execute import read_trials
+from experiments.run.metrics import convergence_problem
 
 REPO = Path(__file__).resolve().parents[1]
 SETTINGS = ["--runs", "3", "--problems", "600", "--window", "40", "--smooth", "50"]

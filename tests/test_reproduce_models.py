@@ -7,8 +7,8 @@ import tomllib
 
 import pytest
 
-from experiments import config as cfg
-from experiments import figures, results
+from experiments.paper import figures, results
+from experiments.run import config as cfg
 
 
 def test_aliases_and_defaults_give_the_papers_three_models():

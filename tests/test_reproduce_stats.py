@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from experiments import stats
+from experiments.analysis import stats
 
 
 def test_a12_by_hand():

@@ -5,7 +5,8 @@ from __future__ import annotations
 import dataclasses
 import json
 
-from experiments import results, runfolder, table2
+from experiments.paper import results, table2
+from experiments.run import folder as runfolder
 from sgxcs.xcs import Rule
 
 # The paper's Table 2 (the conditions with their 7 bits: 2 head bits, 5 pointing bits).

@@ -6,10 +6,10 @@ import io
 
 import pytest
 
-from experiments import config as cfg
-from experiments.build import build, model_sizes
-from experiments.metrics import headline
-from experiments.runner import COLUMNS, Trial, execute, read_trials
+from experiments.run import config as cfg
+from experiments.run.build import build, model_sizes
+from experiments.run.execute import COLUMNS, Trial, execute, read_trials
+from experiments.run.metrics import headline
 from experiments.teach.folder import trial_line
 
 

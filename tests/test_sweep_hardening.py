@@ -21,13 +21,13 @@ from pathlib import Path
 
 import pytest
 
-from experiments import config as cfg
 from experiments.cli import main
-from experiments.sweep import backends, compute
-from experiments.sweep import spec as spec_mod
-from experiments.sweep.backends import INTERRUPTED, LocalBackend, RayBackend, Task
-from experiments.sweep.driver import run_sweep
-from experiments.sweep.spec import KEY_MAX, MAX_RUNS, cell_key, grid_size, parse_spec
+from experiments.run import config as cfg
+from experiments.study import backends, compute
+from experiments.study import spec as spec_mod
+from experiments.study.backends import INTERRUPTED, LocalBackend, RayBackend, Task
+from experiments.study.engine import run_sweep
+from experiments.study.spec import KEY_MAX, MAX_RUNS, cell_key, grid_size, parse_spec
 
 REPO = Path(__file__).resolve().parents[1]
 BASE = {"sweep": {"base": "buttons_sgxcs_qvalue", "seeds": 1}}
@@ -96,7 +96,7 @@ def test_a_bare_ctrl_c_says_interrupted_not_an_empty_line(monkeypatch, capsys):
     def interrupted(args):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("experiments.sweep.command._cmd_sweep", interrupted)
+    monkeypatch.setattr("experiments.commands.study._cmd_sweep", interrupted)
     assert main(["sweep", "engagement_consistency"]) == 130
     assert capsys.readouterr().err == "sgxcs: interrupted\n"
 
@@ -229,7 +229,7 @@ def test_a_sweep_whose_cell_keys_are_too_long_for_a_file_name_runs(tmp_path):
 HOLD = """
 import sys, time
 sys.path.insert(0, {repo!r})
-from experiments.sweep.compute import scratch
+from experiments.study.compute import scratch
 with scratch() as path:
     print(path, flush=True)
     time.sleep(3600)

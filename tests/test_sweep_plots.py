@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from experiments.sweep import plots
-from experiments.sweep.spec import parse_spec
-from experiments.sweep.table import cell_rows
+from experiments.analysis import plots
+from experiments.analysis.tables import cell_rows
+from experiments.study.spec import parse_spec
 
 
 def runs_of(cells, seeds=3, never_every=4):

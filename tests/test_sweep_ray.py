@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from experiments.sweep.backends import LocalBackend, RayBackend
-from experiments.sweep.driver import run_sweep
-from experiments.sweep.spec import parse_spec
+from experiments.study.backends import LocalBackend, RayBackend
+from experiments.study.engine import run_sweep
+from experiments.study.spec import parse_spec
 
 if os.environ.get("CI"):
     import ray
@@ -61,7 +61,7 @@ def test_a_ray_task_whose_worker_dies_is_retried(local_ray, tmp_path):
             os._exit(3)
         return {"ok": True, "files": {"x": b"1"}, "wall_s": 0.0}
 
-    from experiments.sweep.backends import Task
+    from experiments.study.backends import Task
 
     results = []
     RayBackend(retries=1, work=die_once).run([Task("k", {}, 0)], lambda t, o: results.append(o))

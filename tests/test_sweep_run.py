@@ -15,14 +15,15 @@ from pathlib import Path
 
 import pytest
 
+from experiments.analysis import plots
 from experiments.cli import main
-from experiments.metrics import convergence_problem
-from experiments.runner import execute, read_trials
-from experiments.sweep import layout, plots
-from experiments.sweep.backends import LocalBackend, Task
-from experiments.sweep.compute import compute_safe
-from experiments.sweep.driver import run_sweep
-from experiments.sweep.spec import load_spec
+from experiments.run.execute import execute, read_trials
+from experiments.run.metrics import convergence_problem
+from experiments.study import folder as layout
+from experiments.study.backends import LocalBackend, Task
+from experiments.study.compute import compute_safe
+from experiments.study.engine import run_sweep
+from experiments.study.spec import load_spec
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC = """

@@ -1,4 +1,4 @@
-"""Sweep specs (experiments.sweep.spec): the grid of cells, exclusions, the reference cell, the
+"""Sweep specs (experiments.study.spec): the grid of cells, exclusions, the reference cell, the
 bundled study spec, and the refusal of bad specs by name; per-cell statistics helpers."""
 
 from __future__ import annotations
@@ -7,10 +7,10 @@ import math
 
 import pytest
 
-from experiments import config as cfg
-from experiments import stats
+from experiments.analysis import stats
 from experiments.cli import main
-from experiments.sweep.spec import load_spec, parse_spec
+from experiments.run import config as cfg
+from experiments.study.spec import load_spec, parse_spec
 
 BASE = {"sweep": {"base": "buttons_sgxcs_qvalue", "seeds": 3}}
 
@@ -176,8 +176,8 @@ def test_holm_correction():
 
 
 def test_a_reference_of_some_axes_gives_each_cell_its_own(tmp_path):
-    from experiments.sweep import table
-    from experiments.sweep.spec import load_spec
+    from experiments.analysis import tables as table
+    from experiments.study.spec import load_spec
 
     path = tmp_path / "map.toml"
     path.write_text(

@@ -23,8 +23,8 @@ from teach_helpers import Client, open_session, short_config, teach, wait_for, w
 pytest.importorskip("aiohttp")
 
 from envs.recording import header  # noqa: E402
-from experiments import runfolder  # noqa: E402
 from experiments.cli import main  # noqa: E402
+from experiments.run import folder as runfolder  # noqa: E402
 from experiments.teach import server as server_module  # noqa: E402
 from experiments.teach.folder import SessionFolder  # noqa: E402
 from experiments.teach.server import HEADERS, RefusalLog, Server, json_depth  # noqa: E402

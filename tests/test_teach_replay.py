@@ -13,10 +13,10 @@ from teach_helpers import open_session, teach
 from envs.recording import COLUMNS, read_signal_log
 from envs.signals import Signal
 from envs.teacher import RecordedTeacher
-from experiments import config as cfg
-from experiments.build import build
 from experiments.cli import main
-from experiments.runner import iterate
+from experiments.run import config as cfg
+from experiments.run.build import build
+from experiments.run.execute import iterate
 
 
 @pytest.fixture(scope="module")

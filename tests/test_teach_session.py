@@ -9,7 +9,7 @@ import pytest
 from teach_helpers import open_session, right_signal, short_config, wait_for, waiting
 
 from envs.recording import read_signal_log
-from experiments import config as cfg
+from experiments.run import config as cfg
 from experiments.teach.folder import SessionFolder
 from experiments.teach.session import MessageError, Session
 

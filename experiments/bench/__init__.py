@@ -32,8 +32,7 @@ Their public names are re-exported here and keep these names.
 
 from __future__ import annotations
 
-from .command import add_commands, parse_only
-from .loops import (
+from experiments.bench.loops import (
     Loop,
     exploit_mode,
     sgxcs_maze,
@@ -43,7 +42,7 @@ from .loops import (
     xcsf_maze,
     xcsf_mux,
 )
-from .problems import (
+from experiments.bench.problems import (
     PROBLEMS,
     MazeTask,
     MuxTask,
@@ -56,7 +55,7 @@ from .problems import (
     problem_from_config,
     task_seed,
 )
-from .systems import (
+from experiments.bench.systems import (
     MAZE_STEPS,
     REWARD,
     sgxcs_model,
@@ -65,8 +64,9 @@ from .systems import (
     xcsf_params,
     xcsf_version,
 )
-from .tables import PROTOCOL, format_tables, text_table
-from .timing import bench_problem, machine, prepare, run_bench, run_path
+from experiments.bench.tables import PROTOCOL, format_tables, text_table
+from experiments.bench.timing import bench_problem, machine, prepare, run_bench, run_path
+from experiments.commands.bench import add_commands, parse_only
 
 __all__ = [
     "MAZE_STEPS", "PROBLEMS", "PROTOCOL", "REWARD", "Loop", "MazeTask", "MuxTask", "Problem",

@@ -35,12 +35,11 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
+from experiments import bench
+from experiments.bench.tables import text_table
+from experiments.commands.bench import _json_default
+from experiments.run.config import EXPLOIT_LEARNING
 from sgxcs.files import write_text_atomic
-
-from .. import bench
-from ..config import EXPLOIT_LEARNING
-from .command import _json_default
-from .tables import text_table
 
 #: The benchmark configs compared by default, and the long ones ``--long`` adds.
 DEFAULT = ("mux6", "mux11", "mux20", "woods2", "maze4")
@@ -90,7 +89,7 @@ def median(values: list[float | None]) -> float | None:
 def config_for(problem: bench.Problem, mode: str, n_problems: int) -> dict[str, Any]:
     """The bundled config with the problem's length and N and the exploit protocol ``mode``:
     what ``sgxcs run`` would run for it."""
-    from .. import config as cfg
+    from experiments.run import config as cfg
 
     return cfg.load(problem.config, [f"run.problems={n_problems}", f"task.N={problem.N}",
                                      f'run.exploit_learning="{mode}"'])  # fmt: skip
@@ -356,8 +355,8 @@ def check_row(row: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``sgxcs bench --learning``."""
-    from .. import config as cfg
-    from ..runfolder import check_output_file
+    from experiments.run import config as cfg
+    from experiments.run.folder import check_output_file
 
     names = parse_problems(args.only, args.long)
     if args.problems is not None and args.problems < 1:

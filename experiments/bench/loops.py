@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from .problems import MazeTask, MuxTask, Problem
-from .systems import MAZE_STEPS, REWARD
+from experiments.bench.problems import MazeTask, MuxTask, Problem
+from experiments.bench.systems import MAZE_STEPS, REWARD
 
 
 @dataclass
@@ -56,7 +56,7 @@ class Loop:
 def exploit_mode(exploit_learning: str) -> tuple[bool, bool]:
     """(learn, ga) of exploit problems under ``run.exploit_learning``: "none" (learn nothing),
     "update" ([A] updated, no GA / EA) or "full" (GA / EA too)."""
-    from ..config import EXPLOIT_LEARNING
+    from experiments.run.config import EXPLOIT_LEARNING
 
     if not isinstance(exploit_learning, str) or exploit_learning not in EXPLOIT_LEARNING:
         raise ValueError(

@@ -34,7 +34,7 @@ PROBLEMS: dict[str, Problem] = {
 
 def problem_from_config(name: str) -> Problem:
     """A Problem for any bundled multiplexer or maze config, with the config's N and length."""
-    from .. import config as cfg
+    from experiments.run import config as cfg
 
     config = cfg.load(name)
     kind = "mux" if config["run"]["headline"] == "mux" else "maze"
@@ -70,21 +70,21 @@ class MazeTask:
 
 def env_seed(seed: int) -> int:
     """The env seed ``sgxcs run --seed seed`` uses (so the bench sees the run's problems)."""
-    from ..build import component_seeds
+    from experiments.run.build import component_seeds
 
     return component_seeds(seed)["env"]
 
 
 def task_seed(seed: int) -> int:
-    from ..build import component_seeds
+    from experiments.run.build import component_seeds
 
     return component_seeds(seed)["task"]
 
 
 def make_env(config: dict[str, Any]):
     """The config's env, unwrapped, built as ``sgxcs run`` builds it (its id resolved against
-    the registry only: :func:`experiments.build.make_env`)."""
-    from ..build import make_env as build_env
+    the registry only: :func:`experiments.run.build.make_env`)."""
+    from experiments.run.build import make_env as build_env
 
     return build_env(config["run"]["env"], dict(config.get("env", {}))).unwrapped
 
@@ -119,7 +119,7 @@ def maze_task(config: dict[str, Any], n_problems: int, seed: int) -> MazeTask:
 
 
 def bench_config(problem: Problem, n_problems: int) -> dict[str, Any]:
-    from .. import config as cfg
+    from experiments.run import config as cfg
 
     # the raw loops' protocol: exploit problems learn nothing (the configs' own may differ)
     overrides = [f"run.problems={n_problems}", f"task.N={problem.N}", 'run.exploit_learning="none"']

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .problems import task_seed
+from experiments.bench.problems import task_seed
 
 #: The reward of a correct multiplexer answer / of reaching food in the sgxcs envs.
 REWARD = 1000.0
@@ -15,7 +15,7 @@ MAZE_STEPS = 50
 
 def sgxcs_model(config: dict[str, Any], n_inputs: int, n_actions: int, seed: int):
     """The XCS ``sgxcs run`` builds for this config and seed."""
-    from ..build import build_model
+    from experiments.run.build import build_model
 
     return build_model(config.get("task", {}), n_inputs, n_actions, task_seed(seed))
 

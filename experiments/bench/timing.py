@@ -14,10 +14,16 @@ from typing import Any
 
 import numpy as np
 
-from .loops import Loop, sgxcs_maze, sgxcs_mux, summarize, xcsf_maze, xcsf_mux
-from .problems import PROBLEMS, Problem, bench_config, maze_task, mux_task
-from .systems import sgxcs_model, xcsf_model, xcsf_model_params, xcsf_params, xcsf_version
-from .tables import PROTOCOL
+from experiments.bench.loops import Loop, sgxcs_maze, sgxcs_mux, summarize, xcsf_maze, xcsf_mux
+from experiments.bench.problems import PROBLEMS, Problem, bench_config, maze_task, mux_task
+from experiments.bench.systems import (
+    sgxcs_model,
+    xcsf_model,
+    xcsf_model_params,
+    xcsf_params,
+    xcsf_version,
+)
+from experiments.bench.tables import PROTOCOL
 
 
 def prepare(problem: Problem, n_problems: int, seed: int):
@@ -36,7 +42,7 @@ def prepare(problem: Problem, n_problems: int, seed: int):
 
 def run_path(config: dict[str, Any], seed: int) -> dict[str, Any]:
     """``sgxcs run`` on ``config``: env, agent and runner, writing trials.csv to a temp dir."""
-    from ..runner import execute, read_trials
+    from experiments.run.execute import execute, read_trials
 
     with tempfile.TemporaryDirectory(prefix="sgxcs-bench-") as tmp:
         start = time.perf_counter()

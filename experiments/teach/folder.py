@@ -3,14 +3,14 @@
 - ``session.json``: the resolved config, the seed, and the progress so far (rewritten atomically
   after every problem);
 - ``signals.csv``: every teacher call (``envs.recording``), appended one whole line at a time;
-- ``trials.csv``: one row per problem in the runner's format (``experiments.runner.COLUMNS``),
+- ``trials.csv``: one row per problem in the runner's format (``experiments.run.execute.COLUMNS``),
   appended the same way;
 - ``task_model.json``, ``social_model.json``, ``contingency.json``: the models after the last
-  problem (``experiments.runner.save_models``, atomic);
+  problem (``experiments.run.execute.save_models``, atomic);
 - ``replay.toml``: the config that replays the session (``[teacher] kind = "recorded"``,
   ``path = "."``), so that ``sgxcs run SESSION/replay.toml --seed SEED`` gives the same trials;
 - ``teach.log``: the server's log (start, stop, refused requests, a flood of them counted);
-- ``.lock`` and ``.sgxcs.json`` (``experiments.runfolder``): one server at a time holds the
+- ``.lock`` and ``.sgxcs.json`` (``experiments.run.folder``): one server at a time holds the
   folder's lock for the whole session; the mark says the folder is a teaching session.
 
 Every line is flushed and fsynced as it is written; a line torn by a crash (no newline at the end)
@@ -32,12 +32,11 @@ from typing import Any
 
 from envs.recording import FILENAME as SIGNALS
 from envs.recording import SignalRecord, header, read_signal_log
+from experiments.paper.results import to_toml
+from experiments.run import config as cfg
+from experiments.run import folder as runfolder
+from experiments.run.execute import COLUMNS, Trial, save_models
 from sgxcs.files import write_text_atomic
-
-from .. import config as cfg
-from .. import runfolder
-from ..results import to_toml
-from ..runner import COLUMNS, Trial, save_models
 
 FORMAT = "sgxcs.teach"
 FORMAT_VERSION = 1
@@ -104,7 +103,7 @@ def new_meta(config: dict[str, Any], seed: int) -> dict[str, Any]:
 
 def read_meta(path: Path) -> dict[str, Any]:
     """The checked ``session.json`` of the folder ``path`` (its config resolved as
-    ``experiments.config`` does); ValueError naming the file and the value at fault."""
+    ``experiments.run.config`` does); ValueError naming the file and the value at fault."""
     meta_path = path / META
     try:
         meta = json.loads(_read_text(meta_path))

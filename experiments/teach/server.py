@@ -38,7 +38,7 @@ from typing import Any
 
 from aiohttp import web
 
-from .session import MessageError, Session
+from experiments.teach.session import MessageError, Session
 
 log = logging.getLogger("sgxcs.teach")
 

@@ -1,7 +1,7 @@
 """A teaching session: the agent of a config learns the button task with a person as its teacher.
 
-The agent runs in its own thread through the runner's own pieces (``experiments.build.build``,
-``experiments.runner.iterate`` / ``run_problem``), so a session is a run whose teacher is the
+The agent runs in its own thread through the runner's own pieces (``experiments.run.build.build``,
+``experiments.run.execute.iterate`` / ``run_problem``), so a session is a run whose teacher is the
 person. At every learning step the teacher is asked for a signal: the session shows the state
 and waits for the person (up to ``delay`` seconds, or until a signal when
 ``advance_on_signal``), then goes on with the signal or without one. Messages from the page
@@ -31,13 +31,12 @@ import gymnasium as gym
 from envs.recording import SignalRecord
 from envs.signals import NOD, SHAKE, Signal
 from envs.teacher import BaseTeacher
+from experiments.run.build import Run, build, make_env
+from experiments.run.execute import Trial, iterate
+from experiments.run.metrics import convergence_problem
+from experiments.teach.folder import SIGNALS, TRIALS, SessionFolder, replay_config, trial_line
+from experiments.teach.view import action_text, contingency_table, social_rules
 from sgxcs.xcs import warm_up
-
-from ..build import Run, build, make_env
-from ..metrics import convergence_problem
-from ..runner import Trial, iterate
-from .folder import SIGNALS, TRIALS, SessionFolder, replay_config, trial_line
-from .view import action_text, contingency_table, social_rules
 
 log = logging.getLogger("sgxcs.teach")
 
@@ -67,7 +66,7 @@ class ReplayError(ValueError):
 
 def check_session(config: dict[str, Any], seed: int) -> int:
     """The button count of ``config``'s task, once the session's run is built from ``config``
-    and ``seed`` as the session builds it (``experiments.build.build``); ValueError for a
+    and ``seed`` as the session builds it (``experiments.run.build.build``); ValueError for a
     config the page cannot teach (it needs the button task and a social model) or one that
     does not build, naming the value at fault."""
     env_id = config["run"]["env"]

@@ -30,7 +30,7 @@ from typing import Any
 
 from envs.teacher import TEACHERS
 
-CONFIG_DIR = Path(__file__).parent / "configs"
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 SECTIONS = ("run", "env", "task", "social", "teacher", "contingency", "agent")
 RUN_KEYS: dict[str, type | tuple[type, ...]] = {

@@ -3,7 +3,7 @@
 Layout of ``DIR``::
 
     sweep.json             the manifest: the spec, every cell's resolved config, the seeds
-    .sgxcs.json            the folder's mark: a study (``experiments.runfolder.claim``)
+    .sgxcs.json            the folder's mark: a study (``experiments.run.folder.claim``)
     configs/<cell>.toml    each cell's resolved config (``sgxcs run`` it, elsewhere, to redo
                            one run)
     runs/<cell>/seed<k>/   an ordinary run (the files of ``sgxcs run``: trials.csv,
@@ -16,7 +16,7 @@ Layout of ``DIR``::
     fig_*.png  report.md
 
 A run is complete when its ``summary.json`` is there, holds the cell's config and the seed, and
-every file matches its record (``experiments.runfolder.verify``); the driver writes it last. A
+every file matches its record (``experiments.run.folder.verify``); the driver writes it last. A
 damaged run is redone by ``sgxcs sweep`` (saying so) and refused by ``sgxcs figures``, as in a
 reproduction. Every field of ``sweep.json`` a reader uses is checked (:func:`check_manifest`). A
 spec that changed never mixes with old results: a run folder holding a complete run of another
@@ -32,12 +32,11 @@ import math
 from pathlib import Path
 from typing import Any
 
+from experiments.paper.results import run_dir, to_toml
+from experiments.run.execute import completed
+from experiments.study.compute import SUMMARY
+from experiments.study.spec import Cell, Spec
 from sgxcs.files import write_bytes_atomic, write_json_atomic, write_text_atomic
-
-from ..results import run_dir, to_toml
-from ..runner import completed
-from .compute import SUMMARY
-from .spec import Cell, Spec
 
 MANIFEST = "sweep.json"
 FORMAT = "sgxcs.sweep"

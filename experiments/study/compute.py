@@ -1,6 +1,6 @@
 """One run of a sweep, as a worker (a local process or a Ray task) does it.
 
-The run is the ordinary runner (``experiments.runner.execute``) into a temporary folder on the
+The run is the ordinary runner (``experiments.run.execute.execute``) into a temporary folder on the
 worker's machine; the worker returns the folder's files as bytes and the driver writes them into
 the sweep's folder. So a run's files are those of ``sgxcs run CONFIG --seed S``, the worker needs
 no access to the sweep's disk (a Ray cluster's nodes share none), and only the driver writes.
@@ -38,7 +38,7 @@ _OWNED = ".owner"
 
 def compute(config: dict[str, Any], seed: int) -> dict[str, Any]:
     """Run ``config`` with ``seed``; ``{"files": {name: bytes}, "wall_s": seconds}``."""
-    from experiments.runner import execute  # imports envs, which registers the environments
+    from experiments.run.execute import execute  # imports envs, which registers the environments
 
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ.setdefault(var, "1")

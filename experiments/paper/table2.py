@@ -21,10 +21,9 @@ from envs.encoding import HEAD_BITS, encode_signal, n_buttons_of_signal
 from envs.signals import NOD as NOD_NAME
 from envs.signals import SHAKE as SHAKE_NAME
 from envs.signals import Signal
+from experiments.paper.results import Model, models_of, run_dir
+from experiments.run.execute import completed
 from sgxcs.xcs import XCS, Rule, format_rules
-
-from .results import Model, models_of, run_dir
-from .runner import completed
 
 TABLE2 = "table2.txt"
 PRESS = 0

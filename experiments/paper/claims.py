@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from .format import conv as _conv
-from .format import num as _fmt
-from .format import p as _p
-from .results import PAPER_MODELS, READING_MODEL
+from experiments.analysis.format import conv as _conv
+from experiments.analysis.format import num as _fmt
+from experiments.analysis.format import p as _p
+from experiments.paper.results import PAPER_MODELS, READING_MODEL
 
 
 def claims(

@@ -6,7 +6,7 @@ the file is renamed when the run completes; ``summary.json`` is written through 
 final models are saved next to them (``task_model.json``, ``social_model.json``,
 ``contingency.json``; see ``save_models``) before ``trials.csv`` and ``summary.json`` appear.
 ``summary.json`` comes last and records the size and SHA-256 of every file of the run (and the
-row count of ``trials.csv``; see ``experiments.runfolder``).
+row count of ``trials.csv``; see ``experiments.run.folder``).
 
 Every option is checked (the run is built) before the output folder is touched; the folder is
 then locked, so two commands never write one folder. A rerun of a completed run (same config and
@@ -27,14 +27,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from experiments.run import folder as runfolder
+from experiments.run.build import Run, build
+from experiments.run.metrics import headline
 from sgxcs import __version__
 from sgxcs.checks import bounded_reward
 from sgxcs.files import write_text_atomic
 from sgxcs.xcs import warm_up
-
-from . import runfolder
-from .build import Run, build
-from .metrics import headline
 
 COLUMNS = ("problem", "mode", "steps", "reward", "optimal", "macro", "micro", "signals")
 
@@ -66,7 +65,7 @@ class Trial:
                 f"{int(r) if float(r).is_integer() else r},{self.optimal},{self.macro},"
                 f"{self.micro},{self.signals}\n")  # fmt: skip
 
-    # read like a row of trials.csv (``read_trials``), so ``experiments.metrics`` takes the
+    # read like a row of trials.csv (``read_trials``), so ``experiments.run.metrics`` takes the
     # run's own Trials as they are, without a dict per problem
     def __getitem__(self, key: str) -> Any:
         if key not in COLUMNS:
@@ -127,7 +126,7 @@ def run_problem(
 def iterate(config: dict[str, Any], seed: int, run: Run | None = None):
     """Yield the Trial of every problem of the run described by ``config``: learning and test
     problems alternate (learning first); ``run.exploit_learning`` says what test problems learn
-    and ``run.exploration`` how learning problems choose actions (``experiments.config``)."""
+    and ``run.exploration`` how learning problems choose actions (``experiments.run.config``)."""
     run = run if run is not None else build(config, seed)
     rc = config["run"]
     exploit_learning, strategy = rc["exploit_learning"], rc["exploration"]

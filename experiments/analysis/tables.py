@@ -28,13 +28,13 @@ from typing import Any
 
 import numpy as np
 
+from experiments.analysis import stats
+from experiments.run import folder as runfolder
+from experiments.run.execute import read_trials
+from experiments.run.metrics import convergence_problem
+from experiments.study.folder import MANIFEST, read_failure, run_dir
+from experiments.study.spec import Cell
 from sgxcs.files import write_text_atomic
-
-from .. import runfolder, stats
-from ..metrics import convergence_problem
-from ..runner import read_trials
-from .layout import MANIFEST, read_failure, run_dir
-from .spec import Cell
 
 TABLE = "table.csv"
 CELLS = "cells.csv"

@@ -3,11 +3,11 @@
 ``sgxcs reproduce`` runs every model (default: the paper's XCS, SGXCS and RBXCS with Table 1's
 parameters) ``--runs`` times, run k with seed k, in parallel worker processes, then computes the
 statistics and draws the figures (``sgxcs figures DIR`` redraws them from the saved runs). See
-``experiments.results`` for the layout of the output folder.
+``experiments.paper.results`` for the layout of the output folder.
 
 Resumption: a completed run (its ``summary.json`` present, of the same config and seed, and
 every file of the run matching the size and SHA-256 recorded there; see
-``experiments.runfolder``) is never redone; a partial or damaged one is redone from the start,
+``experiments.run.folder``) is never redone; a partial or damaged one is redone from the start,
 saying which file was at fault (runs are deterministic, so a rerun of the same command gives
 byte-identical ``trials.csv`` files). Every file is written under a temporary name and renamed,
 so a reproduction killed at any moment (even by SIGKILL) leaves no half-written file under a
@@ -34,10 +34,10 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from experiments.paper import results
+from experiments.run import folder as runfolder
+from experiments.run.folder import LOCK, locked, remove_stale  # noqa: F401  (LOCK, locked: re-exported)
 from sgxcs.files import write_text_atomic
-
-from . import results, runfolder
-from .runfolder import LOCK, locked, remove_stale  # noqa: F401  (LOCK, locked: re-exported)
 
 #: The paper's three models, and the reading of line 11 that works beside its literal one.
 DEFAULT_MODELS = ("xcs", "sgxcs", "rbxcs", "sgxcs_terminal")
@@ -84,7 +84,10 @@ def run_one(
 
     ``worker``: this is a worker process of a pool, where torch (if a model imported it) gets
     one thread, as the runs share the CPUs."""
-    from .runner import completed, execute  # imports envs, which registers the environments
+    from experiments.run.execute import (  # imports envs, which registers the environments
+        completed,
+        execute,
+    )
 
     folder = runfolder.prepare(Path(out), "run folder")
     done = completed(folder, config, seed)
@@ -194,7 +197,7 @@ def redraw(
     ``timing``, when given, is called once everything but the report is written; what it
     returns is written to ``timing.json`` (else the one found there is used) for the report.
     """
-    from . import figures, report, table2
+    from experiments.paper import figures, report, table2
 
     root = Path(root)
     manifest = results.read_manifest(root)
@@ -275,7 +278,7 @@ def check_buildable(models: list[results.Model]) -> None:
     """Build every model's run once (seed 0, nothing run) so that a value only its model can
     refuse (``task.N=1`` on a task with 6 actions) is refused before any folder is written,
     naming the model."""
-    from .build import build
+    from experiments.run.build import build
 
     for m in models:
         try:
@@ -430,7 +433,7 @@ def _cmd_figures(args: argparse.Namespace) -> int:
         raise ValueError(f"figures {root}: {what}; expected a folder written by sgxcs reproduce")
     kind, _ = runfolder.kind_of(root)
     if kind == "study":  # a sweep's folder: its own tables and figures
-        from .sweep.command import figures
+        from experiments.commands.study import figures
 
         return figures(root, args)
     if kind not in ("reproduction", None):

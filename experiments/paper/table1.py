@@ -9,9 +9,8 @@ import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
+from experiments.paper.results import Model
 from sgxcs.config import XCSConfig
-
-from .results import Model
 
 #: The preset that holds Table 1's values.
 TABLE1_PRESET = "najar2015"
@@ -56,7 +55,7 @@ def xcs_params(section: dict[str, Any]) -> XCSConfig | None:
 def max_steps(config: dict[str, Any]) -> int | None:
     """The registered step limit of the config's env (looked up in the registry only)."""
     try:
-        from .build import env_spec
+        from experiments.run.build import env_spec
 
         return env_spec(config["run"]["env"]).max_episode_steps
     except Exception:  # noqa: BLE001 - a missing spec only leaves the cell empty

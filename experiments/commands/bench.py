@@ -9,12 +9,11 @@ from typing import Any
 
 import numpy as np
 
+from experiments.bench.problems import PROBLEMS
+from experiments.bench.systems import xcsf_version
+from experiments.bench.tables import PROTOCOL, format_tables
+from experiments.bench.timing import run_bench
 from sgxcs.files import write_json_atomic
-
-from .problems import PROBLEMS
-from .systems import xcsf_version
-from .tables import PROTOCOL, format_tables
-from .timing import run_bench
 
 #: The first paragraph of the bench's doc (``experiments.bench``).
 _DESCRIPTION = (
@@ -35,7 +34,7 @@ def parse_only(values: list[str] | None) -> list[str]:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     if args.learning:  # the learning comparison (experiments.bench.learning)
-        from . import learning
+        from experiments.bench import learning
 
         return learning.run(args)
     names = parse_only(args.only)
@@ -68,8 +67,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def json_target(path: Path) -> None:
     """Refuse a ``--json`` path that cannot take a file: a folder, or under a file or a folder
-    that cannot be written (``experiments.runfolder.check_output_file``; nothing is created)."""
-    from ..runfolder import check_output_file
+    that cannot be written (``experiments.run.folder.check_output_file``; nothing is created)."""
+    from experiments.run.folder import check_output_file
 
     check_output_file(path, "--json")
 
@@ -104,7 +103,7 @@ def add_commands(sub) -> None:
     p.add_argument("--no-xcsf", action="store_true", help="do not run xcsf even if installed")
     p.add_argument("--no-run", action="store_true", help="skip the `sgxcs run` path timing")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
-    from . import learning
+    from experiments.bench import learning
 
     learning.add_arguments(p)
     p.set_defaults(func=_cmd_bench)

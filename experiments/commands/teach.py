@@ -12,7 +12,7 @@ import time
 import webbrowser
 from pathlib import Path
 
-from . import DEFAULT_CONFIG
+from experiments.teach import DEFAULT_CONFIG
 
 GRACE_S = 1.5  # the page gets the final state before the server stops
 
@@ -53,16 +53,16 @@ def add_commands(sub) -> None:
 def _cmd_teach(args: argparse.Namespace) -> int:
     """Check every option, open the session folder (under its lock), serve the page until the
     session ends; a bad option or session is refused before the folder or the server exists."""
-    from .. import config as cfg
+    from experiments.run import config as cfg
 
     try:
-        from .server import Server, is_loopback
+        from experiments.teach.server import Server, is_loopback
     except ImportError as e:  # aiohttp is an optional extra
         raise ValueError(
             f"sgxcs teach needs the web server ({e.name}): pip install 'sgxcs[teach]'"
         ) from None
-    from .folder import SessionFolder, check_seed
-    from .session import check_delay, check_session
+    from experiments.teach.folder import SessionFolder, check_seed
+    from experiments.teach.session import check_delay, check_session
 
     if args.seed is not None:
         check_seed(args.seed)
@@ -89,7 +89,7 @@ def _cmd_teach(args: argparse.Namespace) -> int:
 
 def _serve(folder, args: argparse.Namespace, server_class) -> int:
     """Listen, run the session until it ends, print its summary; the command's exit code."""
-    from .session import Session
+    from experiments.teach.session import Session
 
     try:
         session = Session(folder, delay=args.delay, advance_on_signal=not args.fixed_pace)

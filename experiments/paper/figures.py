@@ -23,10 +23,9 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from experiments.analysis import stats
+from experiments.paper.results import PAPER_MODELS, Model, RunData
 from sgxcs.files import write_atomic
-
-from . import stats
-from .results import PAPER_MODELS, Model, RunData
 
 FIG2 = "fig2_convergence.png"
 CURVES = {

@@ -8,10 +8,10 @@ from pathlib import Path
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from . import config as cfg
-    from . import runfolder
-    from .cli import check_seed
-    from .runner import execute
+    from experiments.cli import check_seed
+    from experiments.run import config as cfg
+    from experiments.run import folder as runfolder
+    from experiments.run.execute import execute
 
     seed = check_seed(args.seed)
     config = cfg.load(args.config, args.set)

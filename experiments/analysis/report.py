@@ -7,10 +7,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..format import num as _num
-from ..format import p as _p
-from .spec import SPEC_DIR, Cell
-from .table import CELLS, TABLE
+from experiments.analysis.format import num as _num
+from experiments.analysis.format import p as _p
+from experiments.analysis.tables import CELLS, TABLE
+from experiments.study.spec import SPEC_DIR, Cell
 
 
 def _never(x: Any) -> str:

@@ -1,6 +1,6 @@
 """``report.md`` of a reproduction, generated from the saved results: the setup, Table 1 (see
-``experiments.parameters``), problems to convergence, the pairwise tests, steps / reward /
-population, Table 2 (``experiments.table2``), the paper's claims (``experiments.claims``) and the
+``experiments.paper.table1``), problems to convergence, the pairwise tests, steps / reward /
+population, Table 2 (``experiments.paper.table2``), the paper's claims (``experiments.paper.claims``) and the
 time."""
 
 from __future__ import annotations
@@ -10,15 +10,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .claims import claims as _claims
-from .claims import reading
-from .figures import CURVES, FIG2
-from .format import conv as _conv
-from .format import num as _fmt
-from .format import p as _p
-from .parameters import parameters_section
-from .results import READING_MODEL, Model, models_of
-from .table2 import TABLE2
+from experiments.analysis.format import conv as _conv
+from experiments.analysis.format import num as _fmt
+from experiments.analysis.format import p as _p
+from experiments.paper.claims import claims as _claims
+from experiments.paper.claims import reading
+from experiments.paper.figures import CURVES, FIG2
+from experiments.paper.results import READING_MODEL, Model, models_of
+from experiments.paper.table1 import parameters_section
+from experiments.paper.table2 import TABLE2
 
 REPORT = "report.md"
 

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .. import config as cfg
+from experiments.run import config as cfg
 
 SPEC_DIR = Path(__file__).resolve().parents[1] / "sweeps"
 MODEL_AXIS = "model"

@@ -20,13 +20,14 @@ import time
 from pathlib import Path
 from typing import Any
 
+from experiments.analysis import plots, report
+from experiments.analysis import tables as table
+from experiments.run import folder as runfolder
+from experiments.run.folder import LOCK, locked, remove_stale
+from experiments.study import folder as layout
+from experiments.study.backends import Task, cpu_count
+from experiments.study.spec import Cell, Spec
 from sgxcs.files import write_json_atomic, write_text_atomic
-
-from .. import runfolder
-from ..runfolder import LOCK, locked, remove_stale
-from . import layout, plots, report, table
-from .backends import Task, cpu_count
-from .spec import Cell, Spec
 
 SUMMARY = "summary.json"
 REPORT = "report.md"
@@ -36,7 +37,7 @@ TIMING = "timing.json"
 def check_cells(spec: Spec) -> None:
     """Build every cell once (no run) so that a bad value fails now, naming its cell, and not
     in each of the cell's runs."""
-    from ..build import build
+    from experiments.run.build import build
 
     for cell in spec.cells:
         try:

@@ -1,7 +1,7 @@
 """Where a sweep's runs are computed: local worker processes (default) or a Ray cluster.
 
 Both take the same tasks and call ``done(task, outcome)`` in the driver for each, where the
-outcome is what :func:`experiments.sweep.compute.compute_safe` returns (``ok``, ``files``,
+outcome is what :func:`experiments.study.compute.compute_safe` returns (``ok``, ``files``,
 ``wall_s`` or ``error``), plus ``attempts``. A run that raises is a failed run (recorded, not
 retried); a worker that dies (killed, out of memory, a crash in compiled code) has its run
 started again, up to ``retries`` more times, and then the run is recorded as failed.
@@ -35,7 +35,7 @@ from multiprocessing import connection, get_context
 from pathlib import Path
 from typing import Any
 
-from .compute import compute_safe, reap
+from experiments.study.compute import compute_safe, reap
 
 Done = Callable[["Task", dict[str, Any]], None]
 
@@ -79,7 +79,7 @@ def cpu_count() -> int:
 def _serve(conn, parent: int, work: Callable[..., dict[str, Any]]) -> None:
     """A worker: set up as reproduce's workers are (one thread for numerical libraries, die
     with the driver, Ctrl-C is the driver's), then do runs."""
-    from ..reproduce import _init_worker
+    from experiments.paper.reproduce import _init_worker
 
     _init_worker(parent)
     while True:
@@ -447,7 +447,7 @@ def start_watchdog(session: str) -> subprocess.Popen | None:
         return None
     code = (
         f"import sys; sys.path.insert(0, {str(_source_root())!r}); "
-        f"from experiments.sweep.backends import watch; watch({os.getpid()}, {session!r})"
+        f"from experiments.study.backends import watch; watch({os.getpid()}, {session!r})"
     )
     try:
         proc = subprocess.Popen(

@@ -48,13 +48,13 @@ def build_xcs(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) 
 #: model name -> "module:function"; a builder takes (params, n_inputs, n_actions, seed).
 #: Neural models are imported only when a config names them (so torch loads only then).
 MODELS: dict[str, str] = {
-    "xcs": "experiments.build:build_xcs",
+    "xcs": "experiments.run.build:build_xcs",
     "qtable": "sgxcs.qtable:build",
     "dqn": "neural.dqn:build",
     "mlp": "neural.social:build",
 }
 CONTINGENCIES: dict[str, str] = {
-    "counts": "experiments.build:build_counts",
+    "counts": "experiments.run.build:build_counts",
     "learned": "neural.contingency:build",
 }
 
@@ -223,7 +223,7 @@ def state_encoder(env: gym.Env):
 
 
 def build(config: dict[str, Any], seed: int) -> Run:
-    """All components of a run from a resolved config (see ``experiments.config``)."""
+    """All components of a run from a resolved config (see ``experiments.run.config``)."""
     seeds = component_seeds(seed)
     env = make_env(config["run"]["env"], dict(config.get("env", {})))
     if not isinstance(env.action_space, gym.spaces.Discrete):

@@ -26,8 +26,8 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..figures import save_png
-from .spec import Cell
+from experiments.paper.figures import save_png
+from experiments.study.spec import Cell
 
 CELLS_FIG = "fig_cells.png"
 HEATMAP = "fig_heatmap.png"

@@ -7,8 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .backends import LocalBackend, RayBackend
-from .spec import MAX_RUNS
+from experiments.study.backends import LocalBackend, RayBackend
+from experiments.study.spec import MAX_RUNS
 
 
 def make_backend(args: argparse.Namespace):
@@ -22,8 +22,8 @@ def make_backend(args: argparse.Namespace):
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .driver import check_folders, run_sweep
-    from .spec import load_spec
+    from experiments.study.engine import check_folders, run_sweep
+    from experiments.study.spec import load_spec
 
     spec = load_spec(args.spec, args.seeds, args.set, args.max_runs)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / spec.name
@@ -53,8 +53,8 @@ def _printed(out: Path, summary: dict[str, Any], timing: dict[str, Any] | None) 
 
 def figures(root: Path, args: argparse.Namespace) -> int:
     """``sgxcs figures DIR`` for a sweep: the tables, figures and report from the saved runs."""
-    from ..runfolder import LOCK, locked
-    from .driver import redraw
+    from experiments.run.folder import LOCK, locked
+    from experiments.study.engine import redraw
 
     if getattr(args, "window", None) is not None or getattr(args, "smooth", None) is not None:
         raise ValueError("--window / --smooth: a sweep's window is each cell's run.window")

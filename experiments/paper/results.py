@@ -28,12 +28,12 @@ from typing import Any
 
 import numpy as np
 
+from experiments.analysis import stats
+from experiments.run import config as cfg
+from experiments.run import folder as runfolder
+from experiments.run.execute import read_trials
+from experiments.run.metrics import convergence_problem
 from sgxcs.files import write_text_atomic
-
-from . import config as cfg
-from . import runfolder, stats
-from .metrics import convergence_problem
-from .runner import read_trials
 
 MANIFEST = "reproduction.json"
 FORMAT = "sgxcs.reproduction"

@@ -1,0 +1,1 @@
+"""Reading runs, never running them: tables, statistics, figures, reports."""

@@ -1,0 +1,1 @@
+"""The command line: every argparse of the `sgxcs` command lives here."""

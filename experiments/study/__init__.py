@@ -1,0 +1,1 @@
+"""The study engine: a spec's grid of runs, which are missing, computed somewhere."""
