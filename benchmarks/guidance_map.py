@@ -28,7 +28,7 @@ import numpy as np
 from experiments.analysis import stats
 from experiments.paper.reproduce import reproduce
 from experiments.paper.results import resolve_models, run_dir, split_spec
-from experiments.run.execute import read_trials
+from experiments.run.trials import read_trials
 from sgxcs.files import write_text_atomic
 
 MODELS = (

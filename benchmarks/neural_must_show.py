@@ -88,7 +88,7 @@ def cmd_rules(a: argparse.Namespace) -> None:
     torch.set_num_threads(1)
     from experiments.run import config as cfg
     from experiments.run.build import build
-    from experiments.run.execute import iterate
+    from experiments.run.loop import iterate
     from experiments.run.metrics import convergence_problem
 
     config = cfg.load(a.config, a.set)
@@ -138,7 +138,7 @@ def _agreement(seed: int, problems: int, mode: str):
     torch.set_num_threads(1)
     from experiments.run import config as cfg
     from experiments.run.build import build
-    from experiments.run.execute import iterate
+    from experiments.run.loop import iterate
     from sgxcs.contingency import CountContingency
 
     config = cfg.load("buttons_sgxcs_learned",

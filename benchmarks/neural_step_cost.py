@@ -5,7 +5,7 @@
 Two tables:
 
 - runs: each bundled config (and a few combinations) run for --problems problems through
-  ``experiments.run.execute.iterate`` (learning and test problems alternating, as in the paper):
+  ``experiments.run.loop.iterate`` (learning and test problems alternating, as in the paper):
   wall time per problem and per environment step, everything included (agent, teacher,
   contingency, both models, the environment);
 - calls: each model's protocol calls timed alone on button-task inputs (a model first trained by
@@ -56,7 +56,7 @@ def load_config(name: str, sections: dict, problems: int) -> dict:
 
 def time_run(name: str, sections: dict, problems: int, seed: int = 0) -> dict:
     from experiments.run.build import build
-    from experiments.run.execute import iterate
+    from experiments.run.loop import iterate
 
     config = load_config(name, sections, problems)
     run = build(config, seed)
@@ -81,7 +81,7 @@ def _per_call(f, n: int) -> float:
 def time_calls(n: int) -> dict:
     """Each protocol call of each model alone, on trained models."""
     from experiments.run.build import build
-    from experiments.run.execute import iterate
+    from experiments.run.loop import iterate
 
     out: dict[str, dict[str, float]] = {}
     config = load_config("buttons_dqn_mlp_qvalue", {}, 400)

@@ -4,8 +4,9 @@
     python benchmarks/profile_run.py mux11 --set run.problems=20000 --top 25
     python benchmarks/profile_run.py woods2 --sort cumulative
 
-The run goes through ``experiments.run.execute.execute`` exactly as ``sgxcs run`` does (gymnasium env,
-encoder, agent, runner, trials.csv in a temporary folder). A short unprofiled run first loads the
+The run goes through ``experiments.run.execute.execute`` exactly as ``sgxcs run`` does
+(gymnasium env, encoder, agent, runner, trials.csv in a temporary folder). A short unprofiled
+run first loads the
 compiled kernels from numba's cache, so the profile shows the steady state. Compiled (numba)
 kernels appear as single entries: their time is the kernel's whole time.
 """

@@ -34,8 +34,8 @@ from experiments.teach import DEFAULT_CONFIG
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from experiments.run.execute import read_trials  # noqa: E402
 from experiments.run.metrics import convergence_problem  # noqa: E402
+from experiments.run.trials import read_trials  # noqa: E402
 
 
 def chromium(width: int = 1400, height: int = 1420) -> webdriver.Chrome:

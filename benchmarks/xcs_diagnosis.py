@@ -370,7 +370,7 @@ def print_rows(rows: list[dict[str, Any]]) -> None:
 def diagnose_maze(args: argparse.Namespace) -> int:
     """The greedy policy at the end of a maze run, cell by cell, against the true Q values."""
     from experiments.run.build import build
-    from experiments.run.execute import iterate
+    from experiments.run.loop import iterate
 
     overrides = list(args.set) + [f'run.exploit_learning="{args.exploit_learning}"']
     config = cfg.load(args.config, overrides)

@@ -16,10 +16,10 @@ import sys
 #: command is a module with that function, listed here.
 COMMANDS = (
     "experiments.commands.run",  # run
-    "experiments.paper.reproduce",  # reproduce, compare, figures
+    "experiments.commands.paper",  # reproduce, compare, figures
     "experiments.commands.study",  # sweep
-    "experiments.diagnose",  # diagnose
-    "experiments.bench",  # bench
+    "experiments.commands.diagnose",  # diagnose
+    "experiments.commands.bench",  # bench
     "experiments.commands.teach",  # teach (its web server loads only when run)
 )
 
@@ -32,13 +32,6 @@ def parser() -> argparse.ArgumentParser:
     for name in COMMANDS:
         importlib.import_module(name).add_commands(sub)
     return p
-
-
-def check_seed(seed: int, option: str = "--seed") -> int:
-    """A seed for ``numpy.random.SeedSequence``: an integer >= 0, else refused naming it."""
-    if seed < 0:
-        raise ValueError(f"{option} {seed}: expected an integer >= 0")
-    return seed
 
 
 def main(argv: list[str] | None = None) -> int:

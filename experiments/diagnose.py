@@ -20,7 +20,6 @@ relapse, problems to convergence of the paper's criterion) and ``diagnostics.png
 
 from __future__ import annotations
 
-import argparse
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,8 +28,9 @@ from typing import Any
 import numpy as np
 
 from experiments.run.build import Run, build
-from experiments.run.execute import Trial, iterate
+from experiments.run.loop import iterate
 from experiments.run.metrics import headline
+from experiments.run.trials import Trial
 from sgxcs.files import write_text_atomic
 
 PROBE_COLUMNS = (
@@ -204,7 +204,7 @@ def draw(out: Path, runs: dict[int, list[dict]], title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from experiments.paper.figures import save_png
+    from experiments.analysis.plots import save_png
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     for seed, rows in runs.items():
@@ -228,49 +228,3 @@ def draw(out: Path, runs: dict[int, list[dict]], title: str) -> None:
     fig.tight_layout()
     save_png(fig, out / "diagnostics.png")
     plt.close(fig)
-
-
-def _cmd_diagnose(args: argparse.Namespace) -> int:
-    from experiments.cli import check_seed
-    from experiments.run import config as cfg
-    from experiments.run import folder as runfolder
-
-    config = cfg.load(args.config, args.set)
-    if args.every < 1:
-        raise ValueError(f"--every {args.every}: expected a positive number of problems")
-    out = Path(args.out) if args.out else Path("results") / "diagnose" / config["run"]["name"]
-    runfolder.check_output_folder(out, "--out")  # before the work, not after it
-    for seed in args.seeds:
-        check_seed(seed, "--seeds")
-    runs: dict[int, list[dict]] = {}
-    table = []
-    for seed in args.seeds:
-        rows, trials = diagnose(config, seed, args.every)
-        summary = summarize(rows, trials, config["run"]["window"])
-        write(out, seed, rows, summary)
-        runs[seed] = rows
-        table.append((seed, summary))
-        if not args.quiet:
-            print(f"seed {seed}: first optimal policy {summary['first_optimal_policy']}, "
-                  f"{summary['relapses']} relapses (last {summary['last_relapse']}), "
-                  f"converged {summary['problems_to_convergence']}")  # fmt: skip
-    draw(out, runs, f"{config['run']['name']}: probes every {args.every} learning problems")
-    md = ["| seed | first optimal policy | relapses | last relapse | converged (paper) |",
-          "|---|---|---|---|---|"]  # fmt: skip
-    md += [f"| {s} | {d['first_optimal_policy']} | {d['relapses']} | {d['last_relapse']} | "
-           f"{d['problems_to_convergence']} |" for s, d in table]  # fmt: skip
-    write_text_atomic(out / "diagnosis.md", "\n".join(md) + "\n")
-    print(f"wrote {out}")
-    return 0
-
-
-def add_commands(sub: Any) -> None:
-    p = sub.add_parser("diagnose", help="probe a button-task run: greedy policy, Q*, social "
-                       "values, action-set sizes over the run")  # fmt: skip
-    p.add_argument("config", help="a button-task config (TOML file or bundled name)")
-    p.add_argument("--seeds", type=int, nargs="+", default=[0])
-    p.add_argument("--every", type=int, default=10, help="probe every K learning problems")
-    p.add_argument("--out", help="output folder (default results/diagnose/NAME)")
-    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
-    p.add_argument("--quiet", action="store_true")
-    p.set_defaults(func=_cmd_diagnose)

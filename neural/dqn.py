@@ -225,7 +225,7 @@ class DQN(ValueNetwork):
 
 
 def build(params: dict[str, Any], n_inputs: int, n_actions: int, seed: int) -> DQN:
-    """The ``model = "dqn"`` builder of ``experiments.run.build``: params are ``DQNParams`` fields."""
+    """The ``model = "dqn"`` builder of ``experiments.run.build``: params are DQNParams fields."""
     return DQN(n_inputs, n_actions, DQNParams.from_dict(params), seed=seed)
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from experiments.run import config as cfg
-from experiments.run.execute import iterate
+from experiments.run.loop import iterate
 from sgxcs.agent import AgentConfig, SociallyGuidedAgent
 from sgxcs.config import XCSConfig
 from sgxcs.contingency import CountContingency

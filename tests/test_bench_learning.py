@@ -11,7 +11,8 @@ import pytest
 from experiments import bench
 from experiments.bench import learning
 from experiments.cli import main
-from experiments.run.execute import execute, read_trials
+from experiments.run.execute import execute
+from experiments.run.trials import read_trials
 
 
 def test_streak_counts_explore_problems_until_window_exploit_correct_in_a_row():

@@ -20,7 +20,8 @@ from pathlib import Path
 import pytest
 
 from experiments.run.config import load
-from experiments.run.execute import COLUMNS, Interrupted, Trial, _whole_rows, execute, read_trials
+from experiments.run.execute import Interrupted, _whole_rows, execute
+from experiments.run.trials import COLUMNS, Trial, read_trials
 
 REPO = Path(__file__).resolve().parents[1]
 #: Generous: under a second on an idle machine; the run itself has 10**8 problems (hours).

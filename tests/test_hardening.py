@@ -27,7 +27,8 @@ from experiments import bench
 from experiments.cli import main
 from experiments.paper import reproduce, results
 from experiments.run import folder as runfolder
-from experiments.run.execute import completed, read_trials
+from experiments.run.execute import completed
+from experiments.run.trials import read_trials
 from sgxcs.checks import REWARD_LIMIT, bounded_reward
 from sgxcs.config import XCSConfig
 from sgxcs.qtable import QTable, QTableParams

@@ -5,7 +5,7 @@ import pytest
 
 from experiments.run import config as cfg
 from experiments.run.build import build
-from experiments.run.execute import iterate
+from experiments.run.loop import iterate
 
 
 def spied(name: str, overrides: list[str], seed: int = 0):

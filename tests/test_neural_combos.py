@@ -32,7 +32,8 @@ torch = pytest.importorskip("torch")
 
 from experiments.run import config as cfg  # noqa: E402
 from experiments.run.build import build  # noqa: E402
-from experiments.run.execute import execute, iterate  # noqa: E402
+from experiments.run.execute import execute  # noqa: E402
+from experiments.run.loop import iterate  # noqa: E402
 
 pytestmark = pytest.mark.neural
 

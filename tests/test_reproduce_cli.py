@@ -15,8 +15,8 @@ import pytest
 
 from experiments.cli import main
 from experiments.paper import figures, reproduce, results
-from experiments.run.execute import read_trials
 from experiments.run.metrics import convergence_problem
+from experiments.run.trials import read_trials
 
 REPO = Path(__file__).resolve().parents[1]
 SETTINGS = ["--runs", "3", "--problems", "600", "--window", "40", "--smooth", "50"]

@@ -8,8 +8,9 @@ import pytest
 
 from experiments.run import config as cfg
 from experiments.run.build import build, model_sizes
-from experiments.run.execute import COLUMNS, Trial, execute, read_trials
+from experiments.run.execute import execute
 from experiments.run.metrics import headline
+from experiments.run.trials import COLUMNS, Trial, read_trials
 from experiments.teach.folder import trial_line
 
 

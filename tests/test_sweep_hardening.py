@@ -21,12 +21,14 @@ from pathlib import Path
 
 import pytest
 
+from experiments.api import run_study
 from experiments.cli import main
 from experiments.run import config as cfg
-from experiments.study import backends, compute
+from experiments.study import compute
+from experiments.study import ray as ray_backend
 from experiments.study import spec as spec_mod
-from experiments.study.backends import INTERRUPTED, LocalBackend, RayBackend, Task
-from experiments.study.engine import run_sweep
+from experiments.study.backends import INTERRUPTED, LocalBackend, Task
+from experiments.study.ray import RayBackend
 from experiments.study.spec import KEY_MAX, MAX_RUNS, cell_key, grid_size, parse_spec
 
 REPO = Path(__file__).resolve().parents[1]
@@ -217,7 +219,7 @@ def test_a_sweep_whose_cell_keys_are_too_long_for_a_file_name_runs(tmp_path):
     s = parse_spec({**BASE, "fixed": TINY, "axes": LONG_AXES}, "long.toml")
     full = ",".join(f"{a}={v}" for a, v in s.cells[0].values.items())
     assert len(full) > KEY_MAX and all(len(c.key) <= KEY_MAX for c in s.cells)
-    result = run_sweep(s, tmp_path / "out", LocalBackend(1), progress=False)
+    result = run_study(s, tmp_path / "out", LocalBackend(1), progress=False)
     assert result["timing"]["runs_computed"] == 2 and result["timing"]["runs_failed"] == 0
     for c in s.cells:
         assert (tmp_path / "out" / "runs" / c.key / "seed0" / "trials.csv").is_file()
@@ -398,13 +400,13 @@ class NoCluster:
         return False
 
     def init(self, address: str, **options) -> None:
-        self.tries.append(os.environ.get(backends._GCS_TRIES_VAR))
+        self.tries.append(os.environ.get(ray_backend._GCS_TRIES_VAR))
         raise ConnectionError(f"Failed to connect to Ray cluster at {address}\nmore text")
 
 
 @needs_ray
 def test_a_port_that_is_no_ray_cluster_is_tried_once_and_refused_in_one_line(monkeypatch):
-    monkeypatch.delenv(backends._GCS_TRIES_VAR, raising=False)
+    monkeypatch.delenv(ray_backend._GCS_TRIES_VAR, raising=False)
     with socket.socket() as listening:  # something answers there, but not Ray
         listening.bind(("0.0.0.0", 0))
         listening.listen()
@@ -415,9 +417,9 @@ def test_a_port_that_is_no_ray_cluster_is_tried_once_and_refused_in_one_line(mon
             backend._connect(fake)
         assert str(e.value).startswith(f"--address {address}: cannot join a Ray cluster there")
         assert "\n" not in str(e.value)
-        assert fake.tries == [str(backends.GCS_TRIES)]
-        assert backends._GCS_TRIES_VAR not in os.environ  # only while joining
-        monkeypatch.setenv(backends._GCS_TRIES_VAR, "7")  # the user's own: left as it is
+        assert fake.tries == [str(ray_backend.GCS_TRIES)]
+        assert ray_backend._GCS_TRIES_VAR not in os.environ  # only while joining
+        monkeypatch.setenv(ray_backend._GCS_TRIES_VAR, "7")  # the user's own: left as it is
         with pytest.raises(ValueError):
             backend._connect(fake)
         assert fake.tries[-1] == "7"

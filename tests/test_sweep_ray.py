@@ -9,8 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from experiments.study.backends import LocalBackend, RayBackend
-from experiments.study.engine import run_sweep
+from experiments.api import run_study
+from experiments.study.backends import LocalBackend
+from experiments.study.ray import RayBackend
 from experiments.study.spec import parse_spec
 
 if os.environ.get("CI"):
@@ -38,8 +39,8 @@ def trials(root: Path) -> dict[str, bytes]:
 
 def test_ray_and_local_backends_give_byte_identical_trials(local_ray, tmp_path):
     spec = parse_spec(GRID, "grid.toml")
-    by_ray = run_sweep(spec, tmp_path / "ray", RayBackend(retries=1), progress=False)
-    by_local = run_sweep(spec, tmp_path / "local", LocalBackend(2), progress=False)
+    by_ray = run_study(spec, tmp_path / "ray", RayBackend(retries=1), progress=False)
+    by_local = run_study(spec, tmp_path / "local", LocalBackend(2), progress=False)
     assert by_ray["timing"]["runs_computed"] == by_local["timing"]["runs_computed"] == 4
     assert by_ray["timing"]["backend"]["backend"] == "ray"
     assert by_ray["timing"]["backend"]["cpus"] == 2

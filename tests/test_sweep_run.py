@@ -16,13 +16,14 @@ from pathlib import Path
 import pytest
 
 from experiments.analysis import plots
+from experiments.api import run_study
 from experiments.cli import main
-from experiments.run.execute import execute, read_trials
+from experiments.run.execute import execute
 from experiments.run.metrics import convergence_problem
+from experiments.run.trials import read_trials
 from experiments.study import folder as layout
 from experiments.study.backends import LocalBackend, Task
 from experiments.study.compute import compute_safe
-from experiments.study.engine import run_sweep
 from experiments.study.spec import load_spec
 
 REPO = Path(__file__).resolve().parents[1]
@@ -284,7 +285,7 @@ def test_a_dead_worker_is_replaced_and_its_run_retried(tmp_path, monkeypatch):
 def test_a_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     spec = load_spec(write_spec(tmp_path), overrides=["run.problems=60"])
     root = tmp_path / "out"
-    run_sweep(spec, root, LocalBackend(2, work=fail_on_seed_1), progress=False)
+    run_study(spec, root, LocalBackend(2, work=fail_on_seed_1), progress=False)
     with open(root / "table.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == N_RUNS
@@ -296,7 +297,7 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert "Traceback" in record["traceback"] and record["seed"] == 1
     assert "## Failed runs" in (root / "report.md").read_text()
     # the same command again retries the failed runs only; success removes the record
-    result = run_sweep(spec, root, LocalBackend(2), progress=False)
+    result = run_study(spec, root, LocalBackend(2), progress=False)
     assert result["timing"]["runs_skipped"] == 4 and result["timing"]["runs_computed"] == 4
     assert not list(root.glob("runs/*/*/error.json"))
     assert result["summary"]["runs"]["failed"] == 0

@@ -16,7 +16,7 @@ from envs.teacher import RecordedTeacher
 from experiments.cli import main
 from experiments.run import config as cfg
 from experiments.run.build import build
-from experiments.run.execute import iterate
+from experiments.run.loop import iterate
 
 
 @pytest.fixture(scope="module")

@@ -24,16 +24,27 @@ from typing import Any
 
 import matplotlib
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from experiments.paper.figures import save_png
 from experiments.study.spec import Cell
+from sgxcs.files import write_atomic
 
 CELLS_FIG = "fig_cells.png"
 HEATMAP = "fig_heatmap.png"
 LOAD = "fig_interaction_load.png"
 MAX_LINES = 10
 ENGAGEMENT = "teacher.engagement"
+
+
+#: Dots per inch of every figure the project draws.
+DPI = 110
+
+
+def save_png(fig: Figure, path: Path) -> None:
+    """Write ``fig`` to ``path`` as PNG through ``sgxcs.files.write_atomic``."""
+    FigureCanvasAgg(fig)
+    write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=DPI))
 
 
 def lines_name(axis: str) -> str:

@@ -30,8 +30,8 @@ import numpy as np
 
 from experiments.analysis import stats
 from experiments.run import folder as runfolder
-from experiments.run.execute import read_trials
 from experiments.run.metrics import convergence_problem
+from experiments.run.trials import read_trials
 from experiments.study.folder import MANIFEST, read_failure, run_dir
 from experiments.study.spec import Cell
 from sgxcs.files import write_text_atomic

@@ -66,13 +66,12 @@ from experiments.bench.systems import (
 )
 from experiments.bench.tables import PROTOCOL, format_tables, text_table
 from experiments.bench.timing import bench_problem, machine, prepare, run_bench, run_path
-from experiments.commands.bench import add_commands, parse_only
 
 __all__ = [
     "MAZE_STEPS", "PROBLEMS", "PROTOCOL", "REWARD", "Loop", "MazeTask", "MuxTask", "Problem",
-    "add_commands", "bench_config", "exploit_mode", "xcsf_greedy_ea", "bench_problem",
+    "bench_config", "exploit_mode", "xcsf_greedy_ea", "bench_problem",
     "env_seed", "format_tables", "machine",
-    "make_env", "maze_task", "mux_task", "parse_only", "prepare", "problem_from_config",
+    "make_env", "maze_task", "mux_task", "prepare", "problem_from_config",
     "run_bench", "run_path", "sgxcs_maze", "sgxcs_model", "sgxcs_mux", "summarize", "task_seed",
     "text_table", "xcsf_maze", "xcsf_model", "xcsf_model_params", "xcsf_mux", "xcsf_params",
     "xcsf_version",

@@ -35,9 +35,10 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from experiments import bench
 from experiments.bench.tables import text_table
-from experiments.commands.bench import _json_default
 from experiments.run.config import EXPLOIT_LEARNING
 from sgxcs.files import write_text_atomic
 
@@ -60,6 +61,13 @@ FIGURES: dict[str, tuple[tuple[str, str], ...]] = {
         ("optimal_fraction_last", "last-{w} exploit optimal fraction"),
     ),
 }
+
+
+def json_default(x: Any) -> Any:
+    """numpy scalars as JSON numbers (``json.dump``'s ``default``)."""
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
 def streak(outcomes: Iterable[float], window: int = WINDOW) -> int | None:
@@ -389,7 +397,7 @@ def run(args: argparse.Namespace) -> int:
 
     def save() -> None:
         report["summary"] = summarize(rows, problems)
-        write_text_atomic(path, json.dumps(report, indent=1, default=_json_default) + "\n")
+        write_text_atomic(path, json.dumps(report, indent=1, default=json_default) + "\n")
 
     for name, mode in plan:
         p = problems[name]

@@ -42,7 +42,8 @@ def prepare(problem: Problem, n_problems: int, seed: int):
 
 def run_path(config: dict[str, Any], seed: int) -> dict[str, Any]:
     """``sgxcs run`` on ``config``: env, agent and runner, writing trials.csv to a temp dir."""
-    from experiments.run.execute import execute, read_trials
+    from experiments.run.execute import execute
+    from experiments.run.trials import read_trials
 
     with tempfile.TemporaryDirectory(prefix="sgxcs-bench-") as tmp:
         start = time.perf_counter()

@@ -5,10 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
+from experiments.bench.learning import json_default
 from experiments.bench.problems import PROBLEMS
 from experiments.bench.systems import xcsf_version
 from experiments.bench.tables import PROTOCOL, format_tables
@@ -60,7 +58,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     print(PROTOCOL)
     if args.json:
         path = Path(args.json)
-        write_json_atomic(path, report, default=_json_default)
+        write_json_atomic(path, report, default=json_default)
         print(f"wrote {path}")
     return 0
 
@@ -71,12 +69,6 @@ def json_target(path: Path) -> None:
     from experiments.run.folder import check_output_file
 
     check_output_file(path, "--json")
-
-
-def _json_default(x: Any) -> Any:
-    if isinstance(x, np.generic):
-        return x.item()
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
 def add_commands(sub) -> None:

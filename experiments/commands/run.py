@@ -8,9 +8,9 @@ from pathlib import Path
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from experiments.cli import check_seed
     from experiments.run import config as cfg
     from experiments.run import folder as runfolder
+    from experiments.run.config import check_seed
     from experiments.run.execute import execute
 
     seed = check_seed(args.seed)

@@ -7,7 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from experiments.study.backends import LocalBackend, RayBackend
+from experiments.study.backends import LocalBackend
+from experiments.study.ray import RayBackend
 from experiments.study.spec import MAX_RUNS
 
 
@@ -22,14 +23,15 @@ def make_backend(args: argparse.Namespace):
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from experiments.study.engine import check_folders, run_sweep
+    from experiments.api import run_study
+    from experiments.study.engine import check_folders
     from experiments.study.spec import load_spec
 
     spec = load_spec(args.spec, args.seeds, args.set, args.max_runs)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / spec.name
     check_folders(out, spec)  # a folder it cannot write, or of another kind: refused now
     backend = make_backend(args)
-    result = run_sweep(spec, out, backend, progress=not args.quiet, seeds_option=args.seeds)
+    result = run_study(spec, out, backend, progress=not args.quiet, seeds_option=args.seeds)
     print(json.dumps(_printed(out, result["summary"], result["timing"]), indent=2))
     return 0
 
@@ -53,8 +55,8 @@ def _printed(out: Path, summary: dict[str, Any], timing: dict[str, Any] | None) 
 
 def figures(root: Path, args: argparse.Namespace) -> int:
     """``sgxcs figures DIR`` for a sweep: the tables, figures and report from the saved runs."""
+    from experiments.analysis.page import redraw
     from experiments.run.folder import LOCK, locked
-    from experiments.study.engine import redraw
 
     if getattr(args, "window", None) is not None or getattr(args, "smooth", None) is not None:
         raise ValueError("--window / --smooth: a sweep's window is each cell's run.window")

@@ -20,12 +20,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from experiments.analysis import stats
+from experiments.analysis.plots import save_png
 from experiments.paper.results import PAPER_MODELS, Model, RunData
-from sgxcs.files import write_atomic
 
 FIG2 = "fig2_convergence.png"
 CURVES = {
@@ -34,13 +33,6 @@ CURVES = {
     "macro": ("fig5_population.png", "Population size", "macro-classifiers (Task Model)"),
 }
 FIGURES = (FIG2,) + tuple(v[0] for v in CURVES.values())
-DPI = 110
-
-
-def save_png(fig: Figure, path: Path) -> None:
-    """Write ``fig`` to ``path`` as PNG through ``sgxcs.files.write_atomic``."""
-    FigureCanvasAgg(fig)
-    write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=DPI))
 
 
 def colours(models: Sequence[Model]) -> dict[str, str]:

@@ -1,6 +1,7 @@
 """``report.md`` of a reproduction, generated from the saved results: the setup, Table 1 (see
 ``experiments.paper.table1``), problems to convergence, the pairwise tests, steps / reward /
-population, Table 2 (``experiments.paper.table2``), the paper's claims (``experiments.paper.claims``) and the
+population, Table 2 (``experiments.paper.table2``), the paper's claims
+(``experiments.paper.claims``) and the
 time."""
 
 from __future__ import annotations

@@ -21,11 +21,9 @@ any write: a study, a run or a teaching session given as ``--out`` is refused by
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import os
-import signal
 import sys
 import time
 from collections.abc import Callable
@@ -37,6 +35,7 @@ from typing import Any
 from experiments.paper import results
 from experiments.run import folder as runfolder
 from experiments.run.folder import LOCK, locked, remove_stale  # noqa: F401  (LOCK, locked: re-exported)
+from experiments.study.workers import cpu_count, init_worker, limit_torch_threads
 from sgxcs.files import write_text_atomic
 
 #: The paper's three models, and the reading of line 11 that works beside its literal one.
@@ -44,36 +43,7 @@ DEFAULT_MODELS = ("xcs", "sgxcs", "rbxcs", "sgxcs_terminal")
 TIMING = "timing.json"
 
 
-def cpu_count() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
 # -- one run, in a worker process --------------------------------------------------------------
-
-
-def _init_worker(parent: int) -> None:
-    """Worker set-up: one thread for numerical libraries, die with the parent process, and
-    leave Ctrl-C to the parent (which stops the workers itself, without their tracebacks)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(Exception):
-            import ctypes
-
-            PR_SET_PDEATHSIG = 1
-            ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
-    if os.getppid() != parent:  # the parent died before the line above
-        os._exit(1)
-
-
-def _limit_torch_threads() -> None:
-    torch = sys.modules.get("torch")  # never imported from here
-    if torch is not None and torch.get_num_threads() != 1:
-        torch.set_num_threads(1)
 
 
 def run_one(
@@ -84,10 +54,8 @@ def run_one(
 
     ``worker``: this is a worker process of a pool, where torch (if a model imported it) gets
     one thread, as the runs share the CPUs."""
-    from experiments.run.execute import (  # imports envs, which registers the environments
-        completed,
-        execute,
-    )
+    # imports envs, which registers the environments
+    from experiments.run.execute import completed, execute
 
     folder = runfolder.prepare(Path(out), "run folder")
     done = completed(folder, config, seed)
@@ -99,10 +67,10 @@ def run_one(
         ran[0] = True
         if first[0]:  # the models are built now: a neural one may have imported torch
             first[0] = False
-            _limit_torch_threads()
+            limit_torch_threads()
 
     if worker:
-        _limit_torch_threads()
+        limit_torch_threads()
     # execute locks the folder (waiting for another writer), checks it again and runs
     summary = execute(config, seed, folder, progress=False, on_trial=on_trial, wait=True,
                       replace=True, log=lambda message: None,
@@ -153,7 +121,7 @@ def run_all(
                 finished(m, seed, run_one(m.config, seed, str(d), False, str(root)))
         else:
             ctx = get_context("spawn")
-            with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker,
+            with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=init_worker,
                                      initargs=(os.getpid(),)) as pool:  # fmt: skip
                 futures = {
                     pool.submit(run_one, m.config, seed, str(d), True, str(root)): (m, seed)
@@ -353,146 +321,3 @@ def reproduce(
 
         summary = redraw(root, timing=finish)
     return {"summary": summary, "timing": timing}
-
-
-# -- the commands ------------------------------------------------------------------------------
-
-
-def _add_run_options(p: argparse.ArgumentParser, default_out: str) -> None:
-    p.add_argument("--runs", type=int, default=10, help="runs per model; run k uses seed k")
-    p.add_argument(
-        "--problems",
-        type=int,
-        default=20000,
-        help="problems per run, learning and test alternating (default 20000)",
-    )
-    p.add_argument(
-        "--window",
-        type=int,
-        default=500,
-        help="convergence: the first problem at which the last WINDOW test problems "
-        "were all optimal (default 500)",
-    )
-    p.add_argument(
-        "--smooth",
-        type=int,
-        default=500,
-        help="moving average of Figures 3-5, in test problems (default 500)",
-    )
-    p.add_argument(
-        "--jobs", type=int, default=0, help="parallel runs (default: the number of CPUs)"
-    )
-    p.add_argument("--out", default=default_out, help=f"output folder (default {default_out})")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override a config value in every model whose config has that section, "
-        "e.g. --set agent.bootstrap_experience=false (repeatable)",
-    )
-    p.add_argument("--quiet", action="store_true", help="no progress bar")  # fmt: skip
-
-
-def _print_result(out: Path, result: dict[str, Any]) -> None:
-    summary, timing = result["summary"], result["timing"]
-    print(json.dumps({
-        "out": str(out),
-        "wall_s": timing["wall_s"],
-        "runs_computed": timing["runs_computed"],
-        "runs_skipped": timing["runs_skipped"],
-        "convergence": {
-            m["label"]: {k: m[k] for k in ("median", "min", "max", "converged", "runs")}
-            for m in summary["models"].values()
-        },
-        "tests": [{"a": t["a"], "b": t["b"], "p": t["p"], "mark": t["mark"], "a12": t["a12"]}
-                  for t in summary["tests"]],
-        "table2_recovered": (summary["table2"] or {}).get("recovered"),
-        "report": str(out / "report.md"),
-    }, indent=2))  # fmt: skip
-
-
-def _cmd_reproduce(args: argparse.Namespace) -> int:
-    out = Path(args.out)
-    try:
-        result = reproduce(out, args.models, args.runs, args.problems, args.window, args.smooth,
-                           args.jobs, args.set, progress=not args.quiet)  # fmt: skip
-    except KeyboardInterrupt:
-        raise KeyboardInterrupt(
-            f"interrupted; the completed runs in {out} are kept and the same command "
-            "finishes the others"
-        ) from None
-    _print_result(out, result)
-    return 0
-
-
-def _cmd_figures(args: argparse.Namespace) -> int:
-    root = Path(args.dir)
-    if not root.is_dir():
-        what = "is not a folder" if root.exists() else "does not exist"
-        raise ValueError(f"figures {root}: {what}; expected a folder written by sgxcs reproduce")
-    kind, _ = runfolder.kind_of(root)
-    if kind == "study":  # a sweep's folder: its own tables and figures
-        from experiments.commands.study import figures
-
-        return figures(root, args)
-    if kind not in ("reproduction", None):
-        raise ValueError(
-            f"figures {root}: holds a {kind}, not a study or reproduction; expected a folder "
-            "written by sgxcs reproduce, compare or sweep"
-        )
-    for name in ("window", "smooth"):
-        v = getattr(args, name)
-        if v is not None and (v < 1 or v > results.LIMIT):
-            raise ValueError(f"--{name} {v}: expected a positive number up to {results.LIMIT}")
-    with locked(root / LOCK, block=False):
-        summary = redraw(root, args.window, args.smooth)
-    print(json.dumps({
-        "out": str(root),
-        "convergence": {m["label"]: {k: m[k] for k in ("median", "min", "max", "converged")}
-                        for m in summary["models"].values()},
-        "report": str(root / "report.md"),
-    }, indent=2))  # fmt: skip
-    return 0
-
-
-def add_commands(sub) -> None:
-    p = sub.add_parser(
-        "reproduce",
-        help="the paper's experiments: XCS, SGXCS, RBXCS; statistics, Figures 2-5, Table 2",
-        description="Run every model --runs times (run k with seed k), in parallel, then write "
-        "summary.json, Figures 2-5, table2.txt and report.md into --out. Started again with "
-        "the same command, it finishes the missing runs only.",
-    )
-    p.add_argument("--models", nargs="+", default=list(DEFAULT_MODELS), metavar="MODEL",
-                   help="bundled config names (xcs, sgxcs, rbxcs, buttons_xcs, ...) or TOML paths, "
-                        "each optionally followed by its own overrides: "
-                        "MODEL:section.key=value[,section.key=value]; the first is the reference "
-                        "of Figures 3-5 (default: xcs sgxcs rbxcs)")  # fmt: skip
-    _add_run_options(p, "results/reproduce")
-    p.set_defaults(func=_cmd_reproduce)
-
-    c = sub.add_parser(
-        "compare",
-        help="run any list of models with the reproduction's statistics and figures",
-        description="`sgxcs reproduce --models MODEL...` with the models as arguments.",
-    )
-    c.add_argument("models", nargs="+", metavar="MODEL",
-                   help="as reproduce --models; the first is the reference")  # fmt: skip
-    _add_run_options(c, "results/compare")
-    c.set_defaults(func=_cmd_reproduce)
-
-    f = sub.add_parser(
-        "figures",
-        help="redraw summary.json, Figures 2-5, table2.txt and report.md of a reproduction folder "
-        "(or the tables, figures and report of a sweep's folder)",
-        description="Recompute every aggregate file of DIR from its saved runs (nothing is "
-        "rerun). --window / --smooth re-analyse with another convergence or smoothing window.",
-    )
-    f.add_argument("dir", help="a folder written by sgxcs reproduce")
-    f.add_argument(
-        "--window", type=int, default=None, help="convergence window (default: the reproduction's)"
-    )
-    f.add_argument("--smooth", type=int, default=None,
-                   help="moving-average window (default: the reproduction's)")  # fmt: skip
-    f.set_defaults(func=_cmd_figures)

@@ -31,8 +31,10 @@ import numpy as np
 from experiments.analysis import stats
 from experiments.run import config as cfg
 from experiments.run import folder as runfolder
-from experiments.run.execute import read_trials
+from experiments.run.config import to_toml
 from experiments.run.metrics import convergence_problem
+from experiments.run.trials import read_trials
+from experiments.study.folder import run_dir
 from sgxcs.files import write_text_atomic
 
 MANIFEST = "reproduction.json"
@@ -112,11 +114,6 @@ def resolve_models(
 
 def _section(override: str) -> str:
     return cfg.parse_override(override)[0]  # a malformed --set refused here, showing the form
-
-
-def run_dir(root: Path, key: str, seed: int) -> Path:
-    """Where run ``seed`` of model ``key`` lies (run k uses seed k)."""
-    return Path(root) / "runs" / key / f"seed{seed}"
 
 
 # -- the manifest -----------------------------------------------------------------------------
@@ -216,28 +213,6 @@ def check_manifest(manifest: dict[str, Any], path: Path) -> None:
 
 def models_of(manifest: dict[str, Any]) -> list[Model]:
     return [Model(m["key"], m["label"], m["spec"], m["config"]) for m in manifest["models"]]
-
-
-def to_toml(config: dict[str, Any]) -> str:
-    """A config of flat tables of scalars (and lists of scalars) as TOML text."""
-
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, int | float):
-            return repr(v)
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        raise ValueError(f"cannot write {v!r} as TOML")
-
-    lines = []
-    for section, table in config.items():
-        lines.append(f"[{section}]")
-        lines.extend(f"{k} = {value(v)}" for k, v in table.items())
-        lines.append("")
-    return "\n".join(lines)
 
 
 # -- loading runs -----------------------------------------------------------------------------

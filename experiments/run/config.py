@@ -24,6 +24,7 @@ A config has these sections (all optional but ``run``):
 from __future__ import annotations
 
 import copy
+import json
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -221,3 +222,33 @@ def check(config: dict[str, Any]) -> None:
                     f"[{section}] is set but unused: without a teacher (teacher.kind='none') "
                     f"there is no {section} model; remove it or set teacher.kind"
                 )
+
+
+def to_toml(config: dict[str, Any]) -> str:
+    """A config of flat tables of scalars (and lists of scalars) as TOML text."""
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, int | float):
+            return repr(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise ValueError(f"cannot write {v!r} as TOML")
+
+    lines = []
+    for section, table in config.items():
+        lines.append(f"[{section}]")
+        lines.extend(f"{k} = {value(v)}" for k, v in table.items())
+        lines.append("")
+    return "\n".join(lines)
+
+
+def check_seed(seed: Any, what: str = "--seed") -> int:
+    """``seed`` as a run's seed (an integer >= 0, for ``numpy.random.SeedSequence``); a
+    ValueError naming ``what`` otherwise."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"{what} {seed!r}: expected an integer >= 0")
+    return seed

@@ -17,131 +17,22 @@ the rows so far stay in ``trials.csv.partial`` (``Interrupted``).
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from experiments.run import folder as runfolder
 from experiments.run.build import Run, build
+from experiments.run.loop import iterate
 from experiments.run.metrics import headline
+from experiments.run.trials import COLUMNS, Trial
 from sgxcs import __version__
-from sgxcs.checks import bounded_reward
 from sgxcs.files import write_text_atomic
 from sgxcs.xcs import warm_up
-
-COLUMNS = ("problem", "mode", "steps", "reward", "optimal", "macro", "micro", "signals")
-
-
-@dataclass(slots=True)
-class Trial:
-    """One problem's outcome: a row of trials.csv."""
-
-    problem: int
-    mode: str
-    steps: int
-    reward: float
-    optimal: int
-    macro: int
-    micro: int
-    signals: int
-
-    def row(self) -> list[Any]:
-        reward = self.reward
-        return [self.problem, self.mode, self.steps,
-                int(reward) if float(reward).is_integer() else reward, self.optimal,
-                self.macro, self.micro, self.signals]  # fmt: skip
-
-    def line(self) -> str:
-        """The row as a line of trials.csv, as ``csv.writer`` writes it (numbers and a mode
-        word need no quoting), in half its time."""
-        r = self.reward
-        return (f"{self.problem},{self.mode},{self.steps},"
-                f"{int(r) if float(r).is_integer() else r},{self.optimal},{self.macro},"
-                f"{self.micro},{self.signals}\n")  # fmt: skip
-
-    # read like a row of trials.csv (``read_trials``), so ``experiments.run.metrics`` takes the
-    # run's own Trials as they are, without a dict per problem
-    def __getitem__(self, key: str) -> Any:
-        if key not in COLUMNS:
-            raise KeyError(key)
-        return getattr(self, key)
-
-    def get(self, key: str, default: Any = None) -> Any:
-        return getattr(self, key) if key in COLUMNS else default
-
-
-def run_problem(
-    run: Run,
-    problem: int,
-    explore: bool,
-    learn: bool,
-    *,
-    ga: bool = True,
-    explore_step: Callable[[], bool] | None = None,
-) -> Trial:
-    """One problem from reset to termination or time limit.
-
-    Learning problems ask the teacher for a signal in every state; test problems neither learn
-    nor hear the teacher (with ``learn`` and not ``ga`` they update the Task Model only).
-    ``explore_step``, when given, decides per step whether the action is exploratory (the
-    epsilon-greedy strategy); otherwise every step of an ``explore`` problem is.
-    """
-    env, agent, teacher, encode = run.env, run.agent, run.teacher, run.encode_state
-    obs, info = env.reset(seed=run.seeds["env"] if problem == 0 else None)
-    optimal_steps = info.get("optimal_steps")
-    x = encode(obs)
-    hear = learn and teacher is not None
-    ask = hear and getattr(teacher, "ask_for_help", False)
-    steps = 0
-    total = 0.0
-    signal = None
-    while True:
-        if hear:
-            raw = teacher.signal(obs, contingency_knows=agent.knows(x) if ask else False)
-            signal = run.encode_signal(raw) if raw is not None else None
-        action = agent.step(x, signal, explore_step() if explore_step else explore, learn)
-        obs, reward, terminated, truncated, info = env.step(action)
-        reward = bounded_reward(reward, "reward from the env")
-        steps += 1
-        total += reward
-        nx = encode(obs)
-        agent.feedback(reward, nx, bool(terminated), learn, ga=ga)
-        if terminated or truncated:
-            break
-        x = nx
-    success = bool(terminated and info.get("success", False))
-    optimal = int(success and optimal_steps is not None and steps <= optimal_steps)
-    macro, micro = run.sizes()
-    signals = teacher.signals_given if teacher is not None else 0
-    return Trial(problem, "explore" if explore else "exploit", steps, total, optimal,
-                 macro, micro, signals)  # fmt: skip
-
-
-def iterate(config: dict[str, Any], seed: int, run: Run | None = None):
-    """Yield the Trial of every problem of the run described by ``config``: learning and test
-    problems alternate (learning first); ``run.exploit_learning`` says what test problems learn
-    and ``run.exploration`` how learning problems choose actions (``experiments.run.config``)."""
-    run = run if run is not None else build(config, seed)
-    rc = config["run"]
-    exploit_learning, strategy = rc["exploit_learning"], rc["exploration"]
-    rng = run.explore_rng
-    epsilon = float(rc["epsilon"])
-    epsilon_step = (lambda: bool(rng.random() < epsilon)) if strategy == "epsilon_greedy" else None
-    for problem in range(rc["problems"]):
-        if problem % 2 == 0:  # a learning problem
-            explore = strategy != "biased" or bool(rng.random() < rc["p_explore"])
-            trial = run_problem(run, problem, explore, True, explore_step=epsilon_step)
-            trial.mode = "explore"  # a learning problem, even when it acted greedily
-            yield trial
-        else:  # a test problem: greedy
-            learn = exploit_learning != "none"
-            yield run_problem(run, problem, False, learn, ga=exploit_learning == "full")
 
 
 class Interrupted(KeyboardInterrupt):
@@ -305,27 +196,6 @@ def completed(out: Path, config: dict[str, Any], seed: int) -> dict[str, Any] | 
         return None
     check = runfolder.verify(Path(out), config, seed)
     return check.summary if check.status == "ok" else None
-
-
-def read_trials(path: Path) -> list[dict[str, Any]]:
-    """The rows of a trials.csv, with numbers parsed; a malformed file is refused naming it."""
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise ValueError(f"{path}: not a readable trials.csv ({e})") from e
-    if not rows or list(rows[0]) != list(COLUMNS):
-        raise ValueError(f"{path}: not a trials.csv (expected the columns {list(COLUMNS)})")
-    for k, r in enumerate(rows, start=2):
-        try:
-            for key, v in r.items():
-                if key != "mode":
-                    r[key] = float(v) if "." in v or "e" in v else int(v)
-        except (TypeError, ValueError):
-            raise ValueError(f"{path}, line {k}: {key}={v!r} is not a number") from None
-        if r["mode"] not in ("explore", "exploit"):
-            raise ValueError(f"{path}, line {k}: mode={r['mode']!r}; expected explore or exploit")
-    return rows
 
 
 def _progress(config: dict[str, Any], seed: int, progress: bool | None):

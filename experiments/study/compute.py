@@ -16,12 +16,13 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-import sys
 import tempfile
 import traceback
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+from experiments.study.workers import limit_torch_threads
 
 try:
     import fcntl
@@ -72,13 +73,6 @@ def compute_safe(config: dict[str, Any], seed: int) -> dict[str, Any]:
             "error": f"{type(e).__name__}: {e}",
             "traceback": traceback.format_exc(),
         }
-
-
-def limit_torch_threads() -> None:
-    """One torch thread per worker (the runs share the CPUs); torch is never imported here."""
-    torch = sys.modules.get("torch")
-    if torch is not None and torch.get_num_threads() != 1:
-        torch.set_num_threads(1)
 
 
 @contextlib.contextmanager

@@ -1,5 +1,5 @@
-"""Running a sweep: the missing runs through a backend, each result written as it arrives, then
-the tables, figures and report (``redraw``, also what ``sgxcs figures DIR`` does for a sweep).
+"""Running a study: the missing runs through a backend, each result written as it arrives, then
+its page (the tables, figures and report: ``experiments.analysis.page.redraw`` for a sweep).
 
 Resumption: a run is done when its folder holds a complete run of its cell's config and seed whose
 files match their record; those are never redone, a damaged one is redone saying so (the rule of a
@@ -17,17 +17,16 @@ import json
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from experiments.analysis import plots, report
-from experiments.analysis import tables as table
 from experiments.run import folder as runfolder
 from experiments.run.folder import LOCK, locked, remove_stale
 from experiments.study import folder as layout
-from experiments.study.backends import Task, cpu_count
-from experiments.study.spec import Cell, Spec
-from sgxcs.files import write_json_atomic, write_text_atomic
+from experiments.study.backends import Task
+from experiments.study.spec import Spec
+from experiments.study.workers import cpu_count
 
 SUMMARY = "summary.json"
 REPORT = "report.md"
@@ -80,8 +79,12 @@ def run_sweep(
     backend: Any,
     progress: bool = True,
     seeds_option: int | None = None,
+    *,
+    page: Callable[..., dict[str, Any]],
 ) -> dict[str, Any]:
-    """Compute the spec's missing runs into ``root`` with ``backend``, then redraw."""
+    """Compute the spec's missing runs into ``root`` with ``backend``, then draw its ``page``
+    (``page(root, timing=finish)``, still under the folder's lock; ``finish()`` gives the
+    timing record once the rest is written)."""
     start = time.perf_counter()
     load_start = os.getloadavg()[0]
     root = Path(root)
@@ -151,7 +154,7 @@ def run_sweep(
             )
             return {"invocations": history + [timing]}
 
-        summary = redraw(root, timing=finish)
+        summary = page(root, timing=finish)
     return {"summary": summary, "timing": timing}
 
 
@@ -166,70 +169,8 @@ def previous_invocations(root: Path, manifest: dict[str, Any]) -> list[dict[str,
     same = json.loads(json.dumps(manifest))
     if (old["cells"], old["seeds"]) != (same["cells"], same["seeds"]):
         return []
-    times = read_timing(root)
+    times = layout.read_timing(root)
     return list(times["invocations"]) if times is not None else []
-
-
-def read_timing(root: Path) -> dict[str, Any] | None:
-    """The sweep's ``timing.json`` (None when there is none), every field the report uses
-    checked: a value out of type, missing or not finite is refused naming the file and field."""
-    path = Path(root) / TIMING
-    times = runfolder.read_record(path)
-    if times is None:
-        return None
-    calls = runfolder.need(times, "invocations", "list", path)
-    for k, t in enumerate(calls):
-        where = f"invocations[{k}]."
-        if not isinstance(t, dict):
-            raise ValueError(f"{path}: invocations[{k}]={t!r:.60}; expected a table")
-        for key in ("runs_computed", "runs_failed", "runs_skipped", "cpus"):
-            runfolder.need(t, key, "count", path, where)
-        for key in ("wall_s", "aggregate_s"):
-            runfolder.need(t, key, "seconds", path, where)
-        runfolder.need(t, "backend", "table", path, where)
-        load = runfolder.need(t, "load_average", "list", path, where)
-        if len(load) != 2 or not all(runfolder.is_number(x) for x in load):
-            raise ValueError(f"{path}: {where}load_average={load!r}; expected two numbers")
-    return times
-
-
-def redraw(root: Path, timing=None) -> dict[str, Any]:
-    """``table.csv``, ``cells.csv``, ``summary.json``, the figures and ``report.md`` from the
-    saved runs. ``timing``, when given, is called once the rest is written; what it returns
-    goes to ``timing.json`` (else the one there is used) for the report."""
-    root = Path(root)
-    manifest = layout.read_manifest(root)
-    times = read_timing(root) if timing is None else None  # every check before any write
-    cells: list[Cell] = layout.cells_of(manifest)
-    seeds = manifest["seeds"]
-    axes: dict[str, list[Any]] = manifest["spec"]["axes"]
-    run_table = table.run_rows(root, cells, seeds)
-    cell_table = table.cell_rows(cells, run_table, manifest["reference"])
-    table.write_csv(root / table.TABLE, table.run_columns(list(axes)), run_table)
-    table.write_csv(root / table.CELLS, table.cell_columns(list(axes)), cell_table)
-    strays = layout.strays(root, cells, seeds)
-    summary = {
-        "format": "sgxcs.sweep.summary",
-        "format_version": layout.FORMAT_VERSION,
-        "name": manifest["spec"]["name"],
-        "reference": manifest["reference"],
-        "runs": {
-            "total": len(cells) * len(seeds),
-            "done": sum(r["status"] == "ok" for r in run_table),
-            "failed": sum(r["status"] == "failed" for r in run_table),
-            "missing": len(cells) * len(seeds) - len(run_table),
-            "not_in_spec": strays,
-        },
-        "cells": cell_table,
-    }
-    write_json_atomic(root / SUMMARY, summary)
-    figures = plots.draw_all(root, cells, axes, cell_table, run_table) if run_table else []
-    if timing is not None:
-        times = timing()
-        write_json_atomic(root / TIMING, times)
-    text = report.write_report(root, manifest, cells, cell_table, run_table, figures, times, strays)
-    write_text_atomic(root / REPORT, text)
-    return summary
 
 
 def _bar(total: int, initial: int):

@@ -32,7 +32,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from experiments.paper.results import run_dir, to_toml
+from experiments.run import folder as runfolder
+from experiments.run.config import to_toml
 from experiments.run.execute import completed
 from experiments.study.compute import SUMMARY
 from experiments.study.spec import Cell, Spec
@@ -284,3 +285,34 @@ def read_failure(folder: Path, config: dict[str, Any], seed: int) -> dict[str, A
     if not isinstance(record, dict) or record.get("config") != config or record.get("seed") != seed:
         return None
     return {**record, "error": str(record.get("error", "unknown error"))}
+
+
+def run_dir(root: Path, key: str, seed: int) -> Path:
+    """Where run ``seed`` of model ``key`` lies (run k uses seed k)."""
+    return Path(root) / "runs" / key / f"seed{seed}"
+
+
+TIMING = "timing.json"
+
+
+def read_timing(root: Path) -> dict[str, Any] | None:
+    """The sweep's ``timing.json`` (None when there is none), every field the report uses
+    checked: a value out of type, missing or not finite is refused naming the file and field."""
+    path = Path(root) / TIMING
+    times = runfolder.read_record(path)
+    if times is None:
+        return None
+    calls = runfolder.need(times, "invocations", "list", path)
+    for k, t in enumerate(calls):
+        where = f"invocations[{k}]."
+        if not isinstance(t, dict):
+            raise ValueError(f"{path}: invocations[{k}]={t!r:.60}; expected a table")
+        for key in ("runs_computed", "runs_failed", "runs_skipped", "cpus"):
+            runfolder.need(t, key, "count", path, where)
+        for key in ("wall_s", "aggregate_s"):
+            runfolder.need(t, key, "seconds", path, where)
+        runfolder.need(t, "backend", "table", path, where)
+        load = runfolder.need(t, "load_average", "list", path, where)
+        if len(load) != 2 or not all(runfolder.is_number(x) for x in load):
+            raise ValueError(f"{path}: {where}load_average={load!r}; expected two numbers")
+    return times

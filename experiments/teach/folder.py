@@ -3,7 +3,7 @@
 - ``session.json``: the resolved config, the seed, and the progress so far (rewritten atomically
   after every problem);
 - ``signals.csv``: every teacher call (``envs.recording``), appended one whole line at a time;
-- ``trials.csv``: one row per problem in the runner's format (``experiments.run.execute.COLUMNS``),
+- ``trials.csv``: one row per problem in the runner's format (``experiments.run.trials.COLUMNS``),
   appended the same way;
 - ``task_model.json``, ``social_model.json``, ``contingency.json``: the models after the last
   problem (``experiments.run.execute.save_models``, atomic);
@@ -32,10 +32,11 @@ from typing import Any
 
 from envs.recording import FILENAME as SIGNALS
 from envs.recording import SignalRecord, header, read_signal_log
-from experiments.paper.results import to_toml
 from experiments.run import config as cfg
 from experiments.run import folder as runfolder
-from experiments.run.execute import COLUMNS, Trial, save_models
+from experiments.run.config import check_seed, to_toml
+from experiments.run.execute import save_models
+from experiments.run.trials import COLUMNS, Trial
 from sgxcs.files import write_text_atomic
 
 FORMAT = "sgxcs.teach"
@@ -80,13 +81,6 @@ def replay_config(config: dict[str, Any], problems: int) -> dict[str, Any]:
     out["run"]["problems"] = problems
     out["run"]["name"] = f"teach_{config['run'].get('name', 'session')}"
     return out
-
-
-def check_seed(seed: Any, what: str = "--seed") -> int:
-    """``seed`` as a run's seed (an integer >= 0); ValueError naming ``what`` otherwise."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"{what} {seed!r}: expected an integer >= 0")
-    return seed
 
 
 def new_meta(config: dict[str, Any], seed: int) -> dict[str, Any]:

@@ -1,7 +1,7 @@
 """A teaching session: the agent of a config learns the button task with a person as its teacher.
 
 The agent runs in its own thread through the runner's own pieces (``experiments.run.build.build``,
-``experiments.run.execute.iterate`` / ``run_problem``), so a session is a run whose teacher is the
+``experiments.run.loop.iterate`` / ``run_problem``), so a session is a run whose teacher is the
 person. At every learning step the teacher is asked for a signal: the session shows the state
 and waits for the person (up to ``delay`` seconds, or until a signal when
 ``advance_on_signal``), then goes on with the signal or without one. Messages from the page
@@ -32,8 +32,9 @@ from envs.recording import SignalRecord
 from envs.signals import NOD, SHAKE, Signal
 from envs.teacher import BaseTeacher
 from experiments.run.build import Run, build, make_env
-from experiments.run.execute import Trial, iterate
+from experiments.run.loop import iterate
 from experiments.run.metrics import convergence_problem
+from experiments.run.trials import Trial
 from experiments.teach.folder import SIGNALS, TRIALS, SessionFolder, replay_config, trial_line
 from experiments.teach.view import action_text, contingency_table, social_rules
 from sgxcs.xcs import warm_up
