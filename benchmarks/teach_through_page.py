@@ -98,8 +98,8 @@ def teach(d, seconds: float, screenshot: Path | None) -> dict:
 
 
 def run_cli(*args: str) -> dict:
-    out = subprocess.run([sys.executable, "-m", "experiments", *args], cwd=ROOT, check=True,
-                         capture_output=True, text=True)  # fmt: skip
+    out = subprocess.run([sys.executable, "-m", "experiments", *args, "--json"], cwd=ROOT,
+                         check=True, capture_output=True, text=True)  # fmt: skip
     return json.loads(out.stdout)
 
 
@@ -113,7 +113,7 @@ def main() -> int:
         shutil.rmtree(args.out)
     server = subprocess.Popen(
         [sys.executable, "-m", "experiments", "teach", "--out", str(args.out), "--no-browser",
-         "--delay", "30"],
+         "--delay", "30", "--json"],
         cwd=ROOT, stdout=subprocess.PIPE, text=True,
     )  # fmt: skip
     url = re.search(r"http://\S+", server.stdout.readline()).group(0)

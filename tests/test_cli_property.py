@@ -103,7 +103,7 @@ def test_random_configs_exit_0_or_2_never_a_traceback_or_a_hang(
         if config not in CONFIGS:  # the text of a config file written from scratch
             (folder / "config.toml").write_text(config)
             config = str(folder / "config.toml")
-        argv = ["run", config, "--seed", str(seed), "--out", str(out), "--quiet",
+        argv = ["run", config, "--seed", str(seed), "--out", str(out), "--quiet", "--json",
                 "--set", f"run.problems={problems}"]  # fmt: skip
         for key, value in overrides:
             argv += ["--set", f"{key}={value}"]

@@ -31,17 +31,23 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
         runs[seed] = rows
         table.append((seed, summary))
         if not args.quiet:
-            print(f"seed {seed}: first optimal policy {summary['first_optimal_policy']}, "
-                  f"{summary['relapses']} relapses (last {summary['last_relapse']}), "
-                  f"converged {summary['problems_to_convergence']}")  # fmt: skip
+            print(f"seed {seed}: first optimal policy {_never(summary['first_optimal_policy'])}, "
+                  f"{summary['relapses']} relapses (last {_never(summary['last_relapse'])}), "
+                  f"converged {_never(summary['problems_to_convergence'])}")  # fmt: skip
     draw(out, runs, f"{config['run']['name']}: probes every {args.every} learning problems")
     md = ["| seed | first optimal policy | relapses | last relapse | converged (paper) |",
           "|---|---|---|---|---|"]  # fmt: skip
     md += [f"| {s} | {d['first_optimal_policy']} | {d['relapses']} | {d['last_relapse']} | "
            f"{d['problems_to_convergence']} |" for s, d in table]  # fmt: skip
     write_text_atomic(out / "diagnosis.md", "\n".join(md) + "\n")
-    print(f"wrote {out}")
+    print(f"results: {out} (diagnosis.md, diagnostics.png; per seed diagnostics_seedS.csv, "
+          "diagnosis_seedS.json)")  # fmt: skip
     return 0
+
+
+def _never(problem: int | None) -> str:
+    """A problem number, or "never" for a figure never reached."""
+    return "never" if problem is None else str(problem)
 
 
 def add_commands(sub: Any) -> None:

@@ -11,6 +11,7 @@ import sys
 import time
 import webbrowser
 from pathlib import Path
+from typing import Any
 
 from experiments.teach import DEFAULT_CONFIG
 
@@ -47,6 +48,8 @@ def add_commands(sub) -> None:
     p.add_argument("--fixed-pace", action="store_true",
                    help="step every --delay seconds even when a signal came sooner")  # fmt: skip
     p.add_argument("--no-browser", action="store_true", help="only print the address")
+    p.add_argument("--json", action="store_true",
+                   help="end with the session's summary as JSON (for scripts)")  # fmt: skip
     p.set_defaults(func=_cmd_teach)
 
 
@@ -118,10 +121,27 @@ def _serve(folder, args: argparse.Namespace, server_class) -> int:
     time.sleep(GRACE_S)
     server.stop()
     summary = session.summary()
-    print(json.dumps(summary, indent=2))
+    print(json.dumps(summary, indent=2) if args.json else human_lines(summary))
     if session.replay_failed:  # the recording is not the session's: refused as a bad input
         raise ValueError(summary["reason"])
     return 0 if summary["status"] == "ended" else 1
+
+
+def human_lines(summary: dict[str, Any]) -> str:
+    """What ``sgxcs teach`` prints at the end: the session's outcome, its replay, its folder."""
+    p, s = summary["progress"] or {}, summary["signals"]
+    reason = f" ({summary['reason']})" if summary.get("reason") else ""
+    converged = p.get("problems_to_convergence")
+    lines = [f"Session {summary['status']}{reason}: {p.get('problems', 0)} problems "
+             f"({p.get('learning', 0)} learning, {p.get('tests', 0)} tests: "
+             f"{p.get('tests_solved', 0)} solved, {p.get('tests_optimal', 0)} optimal), "
+             f"converged {'never' if converged is None else f'at problem {converged}'}",
+             f"  signals: {s['given']} given ({s['nod']} nods, {s['shake']} shakes), "
+             f"{s['none']} steps silent"]  # fmt: skip
+    if summary.get("replay"):
+        lines.append(f"  replay: {summary['replay']}")
+    lines.append(f"  results: {summary['out']}")
+    return "\n".join(lines)
 
 
 def _interrupt(signum, frame) -> None:
