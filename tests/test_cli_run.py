@@ -127,3 +127,14 @@ def test_a_folder_named_like_a_bundled_config_or_spec_does_not_shadow_it(tmp_pat
 
     with pytest.raises(ValueError, match="sweep spec folder: not a readable TOML file"):
         load_spec("folder")
+
+
+def test_run_ends_with_lines_for_a_person_and_its_folder_or_json_for_a_script(tmp_path, capsys):
+    assert run(tmp_path, "h") == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].startswith("mux6 seed 0: 400 problems in ")
+    assert lines[1].startswith("  headline: ") and "exploit accuracy last 1000" in lines[1]
+    assert lines[-1] == f"  results: {tmp_path / 'h'} (trials.csv, summary.json)"
+    assert run(tmp_path, "h", extra=["--json"]) == 0  # the completed run, as JSON
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["out"] == str(tmp_path / "h") and "exploit_accuracy_last_1000" in printed
