@@ -104,15 +104,17 @@ def _serve(folder, args: argparse.Namespace, server_class) -> int:
     except BaseException:
         folder.discard()
         raise
-    session.start()
-    if server.remote:
-        print(f"sgxcs teach: WARNING: listening on {args.host}, reachable from other machines; "
-              "anyone with the address below can teach this session", file=sys.stderr)  # fmt: skip
-    print(f"Teaching page: {url}", flush=True)
-    print(f"Session folder: {folder.path}  (Ctrl-C or the page's End button ends it)", flush=True)
-    if not args.no_browser:
-        _open_browser(url)
-    try:
+    try:  # an interrupt from here on (even during a quick replay) ends the session politely
+        session.start()
+        if server.remote:
+            print(f"sgxcs teach: WARNING: listening on {args.host}, reachable from other "
+                  "machines; anyone with the address below can teach this session",
+                  file=sys.stderr)  # fmt: skip
+        print(f"Teaching page: {url}", flush=True)
+        print(f"Session folder: {folder.path}  (Ctrl-C or the page's End button ends it)",
+              flush=True)  # fmt: skip
+        if not args.no_browser:
+            _open_browser(url)
         while not session.join(0.5):
             pass
     except KeyboardInterrupt:
