@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from sgxcs.checks import VALUE_LIMIT, count, generator_from_state
-from sgxcs.protocols import Prediction
+from sgxcs.protocols import Model, Prediction
 
 from ._torch import (
     MAX_ROWS,
@@ -60,7 +60,7 @@ def check_common(p: Any) -> None:
     check_float("grad_clip", p.grad_clip, 0.0, float("inf"))
 
 
-class ValueNetwork:
+class ValueNetwork(Model):
     """An MLP ``n_inputs`` bits -> ``n_actions`` values, with its optimizer and generators."""
 
     FORMAT = "sgxcs.neural"
@@ -151,6 +151,16 @@ class ValueNetwork:
 
     def _check(self, state: Any, action: Any) -> tuple[np.ndarray, int]:
         return self._x(state), action_index(action, self.n_actions)
+
+    def _unweighted(self, weight: float) -> None:
+        """A network's bootstrap is a loss term, not a rate (``weights_targets`` is False):
+        any ``weight`` but 1 is refused, naming the option that weighs it instead."""
+        if weight != 1.0:
+            raise ValueError(
+                f"weight={weight!r}: {type(self).__name__} weighs no single update (agent "
+                "bootstrap_weight must be 1; a DQN weighs its bootstrap loss by its own "
+                "bootstrap_weight)"
+            )
 
     # -- persistence ------------------------------------------------------------------------
     def _extra_state(self) -> dict[str, Any]:

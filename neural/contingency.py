@@ -31,6 +31,7 @@ import torch.nn.functional as F
 
 from sgxcs.checks import count, is_real, shown
 from sgxcs.contingency import state_key
+from sgxcs.protocols import Contingency
 
 from ._memory import Memory
 from ._torch import (
@@ -89,7 +90,7 @@ class LearnedContingencyParams:
 _PAIR = {"state": np.float32, "signal": np.int64}
 
 
-class LearnedContingency:
+class LearnedContingency(Contingency):
     """P(signal | task state) by an MLP (see the module docstring)."""
 
     save_suffix = ".pt"

@@ -147,9 +147,12 @@ class DQN(ValueNetwork):
         *,
         experience: bool = True,
         ga: bool = False,
+        weight: float = 1.0,
     ) -> None:
         """Queue (state, action) -> ``target`` for the bootstrap loss of the next gradient
-        steps (Algorithm 1, line 11). ``experience`` and ``ga`` are ignored."""
+        steps (Algorithm 1, line 11). ``experience`` and ``ga`` are ignored; ``weight`` must
+        be 1 (the loss is weighted by ``DQNParams.bootstrap_weight``)."""
+        self._unweighted(weight)
         x, a = self._check(state, action)
         self.bootstrap.add(x, a, finite(target, "target") / self.params.value_scale)
 
@@ -161,9 +164,11 @@ class DQN(ValueNetwork):
         *,
         experience: bool = True,
         ga: bool = False,
+        weight: float = 1.0,
     ) -> None:
         """``learn_target`` for every action ``a`` with ``mask[a]``, in one call (the same rows,
         in the same order, as the loop)."""
+        self._unweighted(weight)
         x = self._x(state)
         targets, mask = np.asarray(targets, dtype=float), np.asarray(mask, dtype=bool)
         if targets.shape != (self.n_actions,) or mask.shape != (self.n_actions,):

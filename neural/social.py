@@ -103,8 +103,11 @@ class SocialMLP(ValueNetwork):
         *,
         experience: bool = True,
         ga: bool = False,
+        weight: float = 1.0,
     ) -> None:
-        """One sample (state, action) -> ``target``. ``experience`` and ``ga`` are ignored."""
+        """One sample (state, action) -> ``target``. ``experience`` and ``ga`` are ignored;
+        ``weight`` must be 1."""
+        self._unweighted(weight)
         x, a = self._check(state, action)
         self.memory.add(x, a, finite(target, "target") / self.params.value_scale)
         self.samples += 1

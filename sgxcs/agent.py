@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .checks import known_fields
-from .protocols import Contingency, Model, Prediction
+from .protocols import Contingency, Model, Prediction, check_model
 
 SOCIAL_MODES = ("reward", "qvalue")
 BOOTSTRAP_PREDICTIONS = ("confident", "system")
@@ -130,6 +130,10 @@ class SociallyGuidedAgent:
     ):
         if (social_model is None) != (contingency is None):
             raise ValueError("social_model and contingency go together: give both or neither")
+        check_model(task_model, "task model")
+        if social_model is not None:
+            check_model(social_model, "social model")
+            check_model(contingency, "contingency", Contingency)
         if social_model is not None and social_model.n_actions != task_model.n_actions:
             raise ValueError(
                 f"social model has {social_model.n_actions} actions, task model "
@@ -139,6 +143,12 @@ class SociallyGuidedAgent:
         self.social_model = social_model
         self.contingency = contingency
         self.config = config if config is not None else AgentConfig()
+        if self.config.bootstrap_weight != 1.0 and not task_model.weights_targets:
+            raise ValueError(
+                f"bootstrap_weight={self.config.bootstrap_weight!r}: the task model "
+                f"{type(task_model).__name__} weighs no single update (weights_targets is "
+                "False); expected 1"
+            )
         self._t_state: np.ndarray | None = None
         self._s_state: Any | None = None
         self._action: int | None = None
@@ -183,16 +193,9 @@ class SociallyGuidedAgent:
         mask = self._bootstrap_mask(s_state, social_pred, values)
         if not mask.any():
             return
-        options: dict[str, Any] = {"experience": c.bootstrap_experience, "ga": c.bootstrap_ga}
-        if c.bootstrap_weight != 1.0:  # passed only when used, so any Model works by default
-            options["weight"] = c.bootstrap_weight
-        batch = getattr(self.task_model, "learn_targets", None)
-        if batch is not None:  # the same updates as the loop below, in one call
-            batch(task_state, values, mask, **options)
-        else:
-            for a in range(self.n_actions):  # line 9
-                if mask[a]:  # lines 10-11
-                    self.task_model.learn_target(task_state, a, float(values[a]), **options)
+        # lines 9-11: learn_target of every action in the mask (Model.learn_targets)
+        self.task_model.learn_targets(task_state, values, mask, experience=c.bootstrap_experience,
+                                      ga=c.bootstrap_ga, weight=c.bootstrap_weight)  # fmt: skip
         self.bootstraps += 1
         self.bootstrapped_actions += int(mask.sum())
 
@@ -228,12 +231,9 @@ class SociallyGuidedAgent:
         update-only learning of exploit problems)."""
         if self._action is None:
             raise RuntimeError("feedback() before step()")
-        if learn:  # line 15 (``ga`` passed only when off, so a model without it still works)
-            if ga:
-                self.task_model.learn(self._t_state, self._action, reward, next_task_state, done)
-            else:
-                self.task_model.learn(self._t_state, self._action, reward, next_task_state, done,
-                                      ga=False)  # fmt: skip
+        if learn:  # line 15
+            self.task_model.learn(self._t_state, self._action, reward, next_task_state, done,
+                                  ga=ga)  # fmt: skip
             if self._s_state is not None:  # lines 17-18
                 if done:
                     self._terminal.add((np.asarray(self._s_state).tobytes(), self._action))

@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from .protocols import Contingency
+
 
 def state_key(state: Any) -> bytes | tuple:
     """A hashable key for a task state or signal: bit vectors (arrays, lists, tuples of small
@@ -24,7 +26,7 @@ def state_key(state: Any) -> bytes | tuple:
     return state
 
 
-class CountContingency:
+class CountContingency(Contingency):
     """Joint counts n(s', s) of task states s' and signals s; P(s | s') = n(s', s) / n(s')."""
 
     def __init__(self) -> None:

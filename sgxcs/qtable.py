@@ -37,7 +37,7 @@ from .checks import (
     shown,
 )
 from .files import write_text_atomic
-from .protocols import Prediction, td_target
+from .protocols import Model, Prediction, td_target
 
 FORMAT = "sgxcs.qtable"
 FORMAT_VERSION = 1
@@ -71,8 +71,11 @@ class QTableParams:
         return cls(**dict(values))
 
 
-class QTable:
+class QTable(Model):
     """A Q-table over ``n_inputs``-bit states and ``n_actions`` actions."""
+
+    weights_targets = True  # learn_target scales alpha by ``weight``
+    save_suffix = ".json"  # ``save`` writes ``to_dict`` as JSON
 
     def __init__(
         self,

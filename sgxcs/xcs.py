@@ -38,7 +38,7 @@ from .population import (
     META_MICRO,
     Population,
 )
-from .protocols import Prediction
+from .protocols import Model, Prediction
 from .random import new_state, state_to_list
 from .rules import (
     Rule,
@@ -54,7 +54,7 @@ _INT8 = np.dtype(np.int8)
 _BITS = bytes((0, 1))
 
 
-class XCS:
+class XCS(Model):
     """An XCS classifier system for ``n_inputs`` bits and ``n_actions`` actions.
 
     All its random draws come from its own generator state ``self.rng`` (xoshiro256**, seeded
@@ -68,6 +68,9 @@ class XCS:
     problem was cut off, or ``learn`` is called twice), the pending update is made with the
     prediction array of a freshly generated [M] of the next state.
     """
+
+    weights_targets = True  # learn_target scales its rates by ``weight``
+    save_suffix = ".json"  # ``save`` writes ``to_dict`` as JSON
 
     def __init__(
         self,
@@ -286,6 +289,11 @@ class XCS:
     def micro_size(self) -> int:
         """Number of micro-classifiers (sum of numerosities)."""
         return self.population.n_micro
+
+    @property
+    def capacity(self) -> int:
+        """N: the most micro-classifiers the population holds."""
+        return self.config.N
 
     def sizes(self) -> tuple[int, int]:
         """(``size()``, ``micro_size()``) in one call: what the runner records every problem."""

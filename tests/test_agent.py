@@ -10,12 +10,13 @@ from experiments.run.loop import iterate
 from sgxcs.agent import AgentConfig, SociallyGuidedAgent
 from sgxcs.config import XCSConfig
 from sgxcs.contingency import CountContingency
-from sgxcs.protocols import Prediction
+from sgxcs.protocols import Model, Prediction
 from sgxcs.xcs import XCS
 
 
-class Recorder:
-    """A Model that records every call and predicts fixed values."""
+class Recorder(Model):
+    """A Model that records every call and predicts fixed values (the defaults of Model give
+    it ``learn_targets``: a loop of ``learn_target``)."""
 
     def __init__(self, n_actions=3, system=None, confident=None, support=None, action=1):
         self.n_actions = n_actions
@@ -35,11 +36,11 @@ class Recorder:
         self.calls.append(("act", tuple(state), explore))
         return self._action
 
-    def learn(self, state, action, reward, next_state, done):
+    def learn(self, state, action, reward, next_state, done, *, ga=True):
         nxt = None if next_state is None else tuple(next_state)
         self.calls.append(("learn", tuple(state), action, reward, nxt, done))
 
-    def learn_target(self, state, action, target, *, experience=True, ga=False):
+    def learn_target(self, state, action, target, *, experience=True, ga=False, weight=1.0):
         self.calls.append(("learn_target", tuple(state), action, target, experience, ga))
 
     def size(self):

@@ -63,17 +63,22 @@ def test_reliable_gate_refuses_a_model_that_cannot_say():
         bootstrapped(AgentConfig(bootstrap_gate="reliable"), Social([1.0, 2.0]))
 
 
-def test_weight_reaches_the_task_model_only_when_set():
+def test_weight_reaches_a_model_that_weighs_targets_and_is_refused_by_one_that_does_not():
     class Weighed(Recorder):
-        def learn_target(self, state, action, target, *, experience=True, ga=False, **kw):
-            self.calls.append(("learn_target", tuple(state), action, kw.get("weight")))
+        weights_targets = True
 
-    for weight, seen in ((1.0, None), (0.25, 0.25)):
+        def learn_target(self, state, action, target, *, experience=True, ga=False, weight=1.0):
+            self.calls.append(("learn_target", tuple(state), action, weight))
+
+    with pytest.raises(ValueError, match="bootstrap_weight=0.25: the task model Recorder"):
+        SociallyGuidedAgent(Recorder(), Social([1.0, 2.0, 3.0]), CountContingency(),
+                            AgentConfig(bootstrap_weight=0.25))  # fmt: skip
+    for weight in (1.0, 0.25):
         task, social = Weighed(), Social([1.0, 2.0, 3.0])
         agent = SociallyGuidedAgent(task, social, CountContingency(),
                                     AgentConfig(bootstrap_weight=weight))  # fmt: skip
         agent.step(S, SIG, explore=True, learn=True)
-        assert {c[3] for c in task.calls if c[0] == "learn_target"} == {seen}
+        assert {c[3] for c in task.calls if c[0] == "learn_target"} == {weight}
 
 
 def test_weight_scales_the_xcs_and_qtable_rates():

@@ -7,7 +7,7 @@ import io
 import pytest
 
 from experiments.run import config as cfg
-from experiments.run.build import build, model_sizes
+from experiments.run.build import build
 from experiments.run.execute import execute
 from experiments.run.metrics import headline
 from experiments.run.trials import COLUMNS, Trial, read_trials
@@ -50,19 +50,7 @@ def test_the_summarys_headline_from_trials_equals_the_one_from_the_file(tmp_path
     assert summary["headline"]["explore_problems_to_1000_correct"] is not None
 
 
-class _OnlySize:
-    def size(self):
-        return 3
-
-
-class _SizeAndMicro(_OnlySize):
-    def micro_size(self):
-        return 9
-
-
-def test_model_sizes_takes_what_a_model_has():
-    assert model_sizes(_OnlySize())() == (3, 3)
-    assert model_sizes(_SizeAndMicro())() == (3, 9)
+def test_the_run_records_the_task_models_sizes():
     run = build(cfg.load("mux6", ["run.problems=10"]), 0)
     xcs = run.agent.task_model
     xcs.act([0, 1, 0, 1, 1, 0], True)  # covering fills the population

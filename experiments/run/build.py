@@ -188,23 +188,11 @@ class Run:
     seeds: dict[str, int]
     #: the runner's own generator for the exploration strategy (``run.exploration``)
     explore_rng: np.random.Generator | None = None
-    #: () -> (macro, micro) of the agent's Task Model (``model_sizes``), for every Trial
+    #: () -> (macro, micro) of the agent's Task Model (``Model.sizes``), for every Trial
     sizes: Callable[[], tuple[int, int]] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        self.sizes = model_sizes(self.agent.task_model)
-
-
-def model_sizes(model: Any) -> Callable[[], tuple[int, int]]:
-    """A call giving (macro, micro) of ``model``: its ``sizes()`` where it has one (the XCS),
-    else its ``size()`` and ``micro_size()`` (or ``size()`` again), looked up once per run
-    rather than once per problem."""
-    sizes = getattr(model, "sizes", None)
-    if sizes is not None:
-        return sizes
-    size = model.size
-    micro = getattr(model, "micro_size", None) or size
-    return lambda: (int(size()), int(micro()))
+        self.sizes = self.agent.task_model.sizes  # bound once per run, not once per problem
 
 
 def state_encoder(env: gym.Env):

@@ -148,9 +148,9 @@ def _whole_rows(partial: Path) -> int:
 
 def save_models(run: Run, out: Path) -> list[Path]:
     """Save the run's final models next to its trials: ``task_model.json``,
-    ``social_model.json`` (through the models' ``save(path)``; a model may name its file suffix
-    in ``save_suffix``; one without ``to_dict``, so not JSON, defaults to ``.bin``) and
-    ``contingency.json`` (the contingency's ``to_dict()``).
+    ``social_model.json`` (through the models' ``save(path)``, under the suffix
+    ``Model.save_suffix`` names; None: the model saves nothing) and ``contingency.json`` (the
+    contingency's ``to_dict()``, where it gives one).
 
     Every file is written atomically (``Model.save`` promises it), so none is ever
     half-written. Returns the files written.
@@ -158,25 +158,21 @@ def save_models(run: Run, out: Path) -> list[Path]:
     written: list[Path] = []
     agent = run.agent
     for name, model in (("task_model", agent.task_model), ("social_model", agent.social_model)):
-        if model is None or not hasattr(model, "save"):
+        if model is None or model.save_suffix is None:
             continue
-        suffix = getattr(model, "save_suffix", None) or (
-            ".json" if hasattr(model, "to_dict") else ".bin"
-        )
-        path = out / f"{name}{suffix}"
+        path = out / f"{name}{model.save_suffix}"
         model.save(path)  # Model.save writes atomically
         written.append(path)
-    to_dict = getattr(agent.contingency, "to_dict", None)
-    if to_dict is not None:
+    data = agent.contingency.to_dict() if agent.contingency is not None else None
+    if data is not None:
         path = out / "contingency.json"
-        write_text_atomic(path, json.dumps(to_dict()) + "\n")
+        write_text_atomic(path, json.dumps(data) + "\n")
         written.append(path)
     return written
 
 
 def make_summary(config, seed, trials, wall, run: Run) -> dict[str, Any]:
-    task_cfg = getattr(run.agent.task_model, "config", None)
-    N = getattr(task_cfg, "N", None)
+    N = run.agent.task_model.capacity
     return {
         "config": config,
         "seed": seed,

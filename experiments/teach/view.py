@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from envs import SignalEncoder, TaskStateEncoder
+from sgxcs.protocols import Contingency, Model
 
 RULES_SHOWN = 12
 
@@ -20,14 +21,11 @@ def action_text(action: int) -> str:
     return "press" if action == 0 else f"gaze at {action}"
 
 
-def social_rules(model: Any, n_buttons: int, limit: int = RULES_SHOWN) -> list[dict[str, Any]]:
+def social_rules(model: Model, n_buttons: int, limit: int = RULES_SHOWN) -> list[dict[str, Any]]:
     """The Social Model's most numerous rules, its condition split into head | pointing bits
     (empty when the model has no rules to show, e.g. a neural social model)."""
-    rules = getattr(model, "rules", None)
-    if rules is None:
-        return []
     out = []
-    for r in rules()[:limit]:
+    for r in model.rules()[:limit]:
         out.append({
             "head": r.condition[:2],
             "pointing": r.condition[2 : 2 + n_buttons],
@@ -42,14 +40,11 @@ def social_rules(model: Any, n_buttons: int, limit: int = RULES_SHOWN) -> list[d
     return out
 
 
-def contingency_table(contingency: Any, n_buttons: int) -> list[dict[str, Any]] | None:
+def contingency_table(contingency: Contingency, n_buttons: int) -> list[dict[str, Any]] | None:
     """Per task state seen with a signal: its most likely signal, P and counts; None when the
     contingency model keeps no counts (e.g. the learned one)."""
-    to_dict = getattr(contingency, "to_dict", None)
-    if to_dict is None:
-        return None
-    data = to_dict()
-    if data.get("format") != "sgxcs.contingency":
+    data = contingency.to_dict()
+    if data is None or data.get("format") != "sgxcs.contingency":
         return None
     states, signals = TaskStateEncoder(n_buttons), SignalEncoder(n_buttons)
     rows: dict[tuple[int, int, int], dict[str, Any]] = {}
