@@ -210,8 +210,10 @@ def test_a_killed_server_resumes_the_session_from_its_folder(tmp_path):
         assert resumed["signals"]["asked"] == asked  # every recorded signal is replayed
         assert resumed["board"]["buttons"] == before["board"]["buttons"]
         _teach_over_http(client, 30)
-        proc.stdout.read()
+        printed = proc.stdout.read()  # the session's outcome for a person, then its folder
         assert proc.wait(20) == 0
+        assert "Session ended" in printed and f"replay: sgxcs run {out / 'replay.toml'}" in printed
+        assert printed.rstrip().endswith(f"results: {out}")
     finally:
         if proc.poll() is None:
             proc.kill()
