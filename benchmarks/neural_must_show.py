@@ -94,7 +94,7 @@ def cmd_rules(a: argparse.Namespace) -> None:
     config = cfg.load(a.config, a.set)
     run = build(config, a.seed)
     trials = [dict(problem=t.problem, mode=t.mode, optimal=t.optimal)
-              for t in iterate(config, a.seed, run)]  # fmt: skip
+              for t in iterate(run)]  # fmt: skip
     social = run.agent.social_model
     n = run.env.unwrapped.n_buttons
     print(f"{a.config} seed {a.seed}: convergence {convergence_problem(trials, 500)}")
@@ -174,7 +174,7 @@ def _agreement(seed: int, problems: int, mode: str):
             return self.social_state(s) is not None
 
     run.agent.contingency = Shadow()
-    for _ in iterate(config, seed, run):
+    for _ in iterate(run):
         pass
     return tally
 

@@ -62,7 +62,7 @@ def time_run(name: str, sections: dict, problems: int, seed: int = 0) -> dict:
     run = build(config, seed)
     steps = 0
     start = time.perf_counter()
-    for trial in iterate(config, seed, run):
+    for trial in iterate(run):
         steps += trial.steps
     wall = time.perf_counter() - start
     return {"problems": problems, "steps": steps, "wall_s": wall,
@@ -86,7 +86,7 @@ def time_calls(n: int) -> dict:
     out: dict[str, dict[str, float]] = {}
     config = load_config("buttons_dqn_mlp_qvalue", {}, 400)
     run = build(config, 0)
-    for _ in iterate(config, 0, run):  # fill replay memories, the contingency
+    for _ in iterate(run):  # fill replay memories, the contingency
         pass
     xs = [run.encode_state(np.array([c, s, g])) for c in range(5) for s in range(5)
           for g in range(5)]  # fmt: skip
@@ -95,11 +95,11 @@ def time_calls(n: int) -> dict:
 
     xcs_config = load_config("buttons_sgxcs_qvalue", {}, 2000)
     xrun = build(xcs_config, 0)
-    for _ in iterate(xcs_config, 0, xrun):
+    for _ in iterate(xrun):
         pass
     qconfig = load_config("buttons_qtable", {}, 2000)
     qrun = build(qconfig, 0)
-    for _ in iterate(qconfig, 0, qrun):
+    for _ in iterate(qrun):
         pass
     models = {
         "xcs (task)": (xrun.agent.task_model, xs),

@@ -40,8 +40,16 @@ from numba import njit
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from experiments import bench  # noqa: E402
-from experiments.bench.learning import streak  # noqa: E402  (the learning bench's criterion)
+from experiments.analysis import stats  # noqa: E402
 from experiments.run import config as cfg  # noqa: E402
+from experiments.run.metrics import BENCHMARK_WINDOW, first_streak  # noqa: E402
+
+
+def streak(outcomes: list[int]) -> int | None:
+    """Explore problems until 1000 exploit problems in a row were correct: the run's one
+    streak (``metrics.first_streak``; exploit j comes after j explores)."""
+    return first_streak(outcomes, BENCHMARK_WINDOW)
+
 
 REWARD = 1000.0
 
@@ -375,7 +383,7 @@ def diagnose_maze(args: argparse.Namespace) -> int:
     overrides = list(args.set) + [f'run.exploit_learning="{args.exploit_learning}"']
     config = cfg.load(args.config, overrides)
     run = build(config, args.seed)
-    steps = [t.steps for t in iterate(config, args.seed, run) if t.mode == "exploit"]
+    steps = [t.steps for t in iterate(run) if t.mode == "exploit"]
     model = run.agent.task_model
     env = run.env.unwrapped
     grid = env.grid
@@ -460,13 +468,8 @@ def measure(bench_name: str, seed: int, overrides: list[str]) -> dict[str, Any]:
             "macro": h["final_macro"]}  # fmt: skip
 
 
-def median(values: list) -> float | None:
-    """Median, counting None (never reached) as larger than every number."""
-    xs = sorted(values, key=lambda v: (v is None, v if v is not None else 0))
-    if len(xs) % 2:
-        return xs[len(xs) // 2]
-    a, b = xs[len(xs) // 2 - 1], xs[len(xs) // 2]
-    return None if a is None or b is None else (a + b) / 2
+#: Median, counting None (never reached) as larger than every number: the one median with never.
+median = stats.median_never
 
 
 def sweep(args: argparse.Namespace) -> int:

@@ -29,7 +29,7 @@ import numpy as np
 
 from experiments.run.build import Run, build
 from experiments.run.loop import iterate
-from experiments.run.metrics import headline
+from experiments.run.metrics import convergence_problem
 from experiments.run.trials import Trial
 from sgxcs.files import write_text_atomic
 
@@ -161,7 +161,7 @@ def diagnose(config: dict[str, Any], seed: int, every: int) -> tuple[list[dict],
     prober = None
     rows: list[dict] = []
     trials: list[Trial] = []
-    for trial in iterate(config, seed, run):
+    for trial in iterate(run):
         trials.append(trial)
         if prober is None:  # the env's layout exists once it has been reset
             prober = Prober(run, config)
@@ -177,9 +177,7 @@ def summarize(rows: list[dict], trials: list[Trial], window: int) -> dict[str, A
     first = next((r["problem"] for r, o in zip(rows, ok) if o), None)
     relapses = [r["problem"] for r, o in zip(rows, ok) if first is not None and
                 r["problem"] > first and not o]  # fmt: skip
-    dicts = [dict(zip(("problem", "mode", "optimal", "steps"),
-                      (t.problem, t.mode, t.optimal, t.steps))) for t in trials]  # fmt: skip
-    conv = headline("convergence", dicts, window, None)["problems_to_convergence"]
+    conv = convergence_problem(trials, window)  # the one criterion (experiments.run.metrics)
     return {
         "first_optimal_policy": first,
         "relapses": len(relapses),

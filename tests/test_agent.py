@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from experiments.run import config as cfg
+from experiments.run.build import build
 from experiments.run.loop import iterate
 from sgxcs.agent import AgentConfig, SociallyGuidedAgent
 from sgxcs.config import XCSConfig
@@ -217,7 +218,7 @@ def test_xcs_learn_targets_equals_the_loop_of_learn_target():
 
 def _trials(name, sets, seed=3):
     c = cfg.load(name, sets)
-    return [t.row() for t in iterate(c, seed)]
+    return [t.row() for t in iterate(build(c, seed))]
 
 
 def test_silent_teacher_makes_sgxcs_exactly_xcs():

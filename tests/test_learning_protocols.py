@@ -26,7 +26,7 @@ def spied(name: str, overrides: list[str], seed: int = 0):
 
     model.act, model.learn = spy_act, spy_learn
     per_problem = []
-    for trial in iterate(config, seed, run):
+    for trial in iterate(run):
         per_problem.append((trial.mode, list(calls)))
         calls.clear()
     return per_problem

@@ -72,7 +72,7 @@ def test_every_combination_builds_and_runs(task, social, contingency, mode):
     assert type(run.agent.task_model).__name__ == names[task]
     assert type(run.agent.social_model).__name__ == names[social]
     assert type(run.agent.contingency).__name__ == names[contingency]
-    trials = list(iterate(config, 0, run))
+    trials = list(iterate(run))
     assert len(trials) == 30
     assert run.agent.bootstraps > 0  # the social model bootstrapped the task model
 
@@ -113,7 +113,7 @@ def test_runner_saves_the_neural_models_and_they_load_back(tmp_path):
     config = cfg.load("buttons_dqn_mlp", ["run.problems=60", "contingency.model=learned"])
     execute(config, 0, tmp_path, progress=False)
     run = build(config, 0)
-    for _ in iterate(config, 0, run):
+    for _ in iterate(run):
         pass
     task, social = DQN(15, 6), SocialMLP(7, 6)
     task.load(tmp_path / "task_model.pt")

@@ -62,8 +62,8 @@ def test_a_recorded_teacher_in_another_seed_falls_back_to_the_persons_answers(ta
     out, _, _ = taught
     config = cfg.load("buttons_sgxcs", ["run.problems=40", "teacher.kind=recorded",
                                         f"teacher.path={out}"])  # fmt: skip
-    a = [t.row() for t in iterate(config, 3, build(config, 3))]
-    b = [t.row() for t in iterate(config, 3, build(config, 3))]
+    a = [t.row() for t in iterate(build(config, 3))]
+    b = [t.row() for t in iterate(build(config, 3))]
     assert a == b  # reproducible
     assert a[-1][-1] > 0  # it signalled where the person had
     teacher = RecordedTeacher(out, replay="state")

@@ -11,8 +11,9 @@
   axes.
 - ``fig_interaction_load.png`` (when a teacher gave signals, against ``teacher.engagement`` or
   else the first numeric axis): teacher signals given until convergence per run (hollow: the
-  run never converged; its total signals, a lower bound), medians over converged runs as lines
-  (the paper's section 5.1).
+  run never converged; its total signals, a lower bound), the median with "never" of the cell's
+  runs as lines, a cell left out where it is never (``stats.median_never``; the paper's section
+  5.1).
 """
 
 from __future__ import annotations
@@ -313,7 +314,7 @@ def draw_interaction_load(
         ax.legend(fontsize=8, loc="best")
     ax.set_title(
         "Interaction load: teacher signals until convergence, per run\n(line: median of the "
-        "runs that converged; hollow: never converged, all its signals)",
+        "runs, none where it is never; hollow: never converged, all its signals)",
         fontsize=9,
     )
     save_png(fig, path)

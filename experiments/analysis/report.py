@@ -119,7 +119,7 @@ def write_report(
         spread = f"{_never(r['median'])} [{_never(r['q1'])}, {_never(r['q3'])}]"
         out.append(
             f"| {label} | {runs} | {r['converged']}/{r['runs']} | {spread} | "
-            f"{_num(r['signals_to_convergence_median'])} | "
+            f"{_never(r['signals_to_convergence_median'])} | "
             f"{_num(r['final_steps_median'])} | {_num(r['final_macro_median'])} | {a12} | "
             f"{_p(r.get('p_holm'))} | {r.get('mark') or '—'} |"
         )
@@ -128,7 +128,8 @@ def write_report(
         f'"final": the mean over the last {", ".join(map(str, windows))} test problems of a run '
         "(steps), the Task Model's macro-classifiers at the end; medians over the cell's runs. "
         "Signals until convergence: teacher signals given until the convergence problem, median "
-        "over the runs that converged.",
+        'over the runs, a run that never converged ranking last ("never" where the median '
+        "falls on such a run).",
         "",
         "## Figures",
         "",

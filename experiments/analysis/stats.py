@@ -1,16 +1,22 @@
 """Statistics of a reproduction: problems to convergence over runs, pairwise Mann-Whitney U tests
 with the Vargha-Delaney A12 effect size, and the smoothed median / min-max curves of Figures 3-5.
 
-Conventions (also stated in every report):
+Conventions (also stated in every report), each defined here once and used by every table (a
+sweep's, a reproduction's, the guidance map's, ``sgxcs bench --learning``'s):
 
-- A run that never converged has a convergence value of ``None``. For the tests (and Figure 2's
-  boxes) it counts as converging at ``problems + 1``: later than any run that converged, tied
-  with every other run that never did.
-- Median, min and max of the convergence values are order statistics over *all* runs, with a
-  run that never converged ranked after every run that did. Where such a statistic falls on a
-  run that never converged it is ``None`` (unknown, beyond the horizon): ``max`` as soon as one
-  run did not converge, ``median`` when half the runs or more did not (for an even number of
-  runs, the median is the mean of the two middle values), ``min`` when none converged.
+- A run that never converged has a convergence value of ``None``, "never". For the tests (and
+  Figure 2's boxes) it counts as converging at ``problems + 1``: later than any run that
+  converged, tied with every other run that never did (``horizon_values``).
+- The median with "never" (``median_never``, and ``quantile``): an order statistic over *all*
+  runs, a run that never converged ranking after every run that did; it is "never" (``None``:
+  beyond the horizon) where it falls on such a run: for an odd count when more than half never
+  converged, for an even count (the mean of the two middle values) when half or more did not.
+  The same holds for any figure of a run that never reaches it (signals until convergence).
+  ``min`` is never when none converged, ``max`` as soon as one did not.
+- Tests (``reference_tests``): each model or cell against its reference, two-sided Mann-Whitney
+  U on the horizon values, Holm-corrected over the family of tests. A page may add its own
+  table of every pair (``pairwise_tests``, uncorrected: the paper's Figure 2 marks), labelled
+  as such.
 - ``A12(a, b) = P(X_a > X_b) + 0.5 P(X_a = X_b)`` over all pairs of runs: the probability that a
   run of ``a`` needs *more* problems than a run of ``b``. Below 0.5, ``a`` converges faster.
 """
@@ -18,7 +24,7 @@ Conventions (also stated in every report):
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -32,23 +38,38 @@ def horizon_values(values: Sequence[int | None], problems: int) -> list[int]:
     return [problems + 1 if v is None else int(v) for v in values]
 
 
+def median_never(values: Sequence[int | float | None]) -> int | float | None:
+    """The median of per-run figures where ``None`` is "never" (the run never got there),
+    ranking after every number: ``None`` where the median falls on a never (see the module
+    doc), or with no values. The middle value as given for an odd count, else the mean of the
+    two middle values (an int where both are ints and their mean is whole)."""
+    xs = sorted(values, key=lambda v: (v is None, 0.0 if v is None else v))
+    n = len(xs)
+    if n == 0:
+        return None
+    if n % 2:
+        return xs[n // 2]
+    a, b = xs[n // 2 - 1], xs[n // 2]
+    if a is None or b is None:
+        return None
+    m = (a + b) / 2
+    return int(m) if isinstance(a, int) and isinstance(b, int) and m.is_integer() else m
+
+
 def convergence_stats(values: Sequence[int | None]) -> dict[str, Any]:
     """Runs, converged runs, median, min and max of problems to convergence (see the module
     doc for runs that never converged)."""
-    ranked = np.array([math.inf if v is None else float(v) for v in values])
+    def whole(x: int | float | None) -> int | float | None:
+        return int(x) if x is not None and float(x).is_integer() else x
 
-    def known(x: float) -> int | float | None:
-        if not math.isfinite(x):
-            return None
-        return int(x) if float(x).is_integer() else float(x)
-
-    n = len(ranked)
+    known = [v for v in values if v is not None]
+    n = len(values)
     return {
         "runs": n,
-        "converged": int(np.isfinite(ranked).sum()),
-        "median": known(float(np.median(ranked))) if n else None,
-        "min": known(float(ranked.min())) if n else None,
-        "max": known(float(ranked.max())) if n else None,
+        "converged": len(known),
+        "median": whole(median_never(values)),
+        "min": whole(min(known)) if known else None,
+        "max": whole(max(known)) if len(known) == n and n else None,
     }
 
 
@@ -97,8 +118,9 @@ def mann_whitney(x: Sequence[float], y: Sequence[float]) -> dict[str, Any]:
 def pairwise_tests(
     convergence: dict[str, Sequence[int | None]], problems: int
 ) -> list[dict[str, Any]]:
-    """For each pair of models (in the given order), U, p, A12 and Figure 2's mark, on the
-    convergence values with runs that never converged counted as ``problems + 1``."""
+    """A page's addition to ``reference_tests``: every pair of models (in the given order), U,
+    p (uncorrected), A12 and Figure 2's mark of that p, on the convergence values with runs
+    that never converged counted as ``problems + 1`` (the paper's Figure 2 marks)."""
     keys = [k for k, v in convergence.items() if len(v) > 0]
     tests = []
     for i, a in enumerate(keys):
@@ -121,6 +143,31 @@ def pairwise_tests(
                 }
             )
     return tests
+
+
+def reference_tests(
+    horizons: Mapping[str, Sequence[int]], reference: Mapping[str, str]
+) -> dict[str, dict[str, Any]]:
+    """The one rule of tests: each key against its reference (``reference[key]``; a key that is
+    its own reference, or whose side has no runs, is not tested), two-sided Mann-Whitney U on
+    the horizon values (``horizon_values``) with A12, then Holm's correction over the family of
+    tests and Figure 2's mark of the corrected p. Every key gets ``p_holm`` and ``mark`` (None
+    where untested); a tested one ``U``, ``p``, ``a12`` and ``a12_magnitude`` too."""
+    out: dict[str, dict[str, Any]] = {}
+    for key, x in horizons.items():
+        ref = reference[key]
+        y = horizons.get(ref, [])
+        out[key] = {}
+        if key != ref and len(x) and len(y):
+            mw = mann_whitney(x, y)
+            effect = a12(x, y)
+            out[key] = {"U": mw["U"], "p": mw["p"], "a12": effect,
+                        "a12_magnitude": a12_magnitude(effect)}  # fmt: skip
+    adjusted = holm([t.get("p") for t in out.values()])
+    for t, p in zip(out.values(), adjusted):
+        t["p_holm"] = p
+        t["mark"] = significance_mark(p) if p is not None else None
+    return out
 
 
 def moving_average(x: Sequence[float], window: int) -> np.ndarray:

@@ -6,16 +6,19 @@ values: a run that never converged has no ``problems_to_convergence``).
 
 Per run, from its ``trials.csv``: ``problems_to_convergence`` (the first problem, 1-based, at
 which the last ``window`` test problems were all optimal), ``signals_to_convergence`` (teacher
-signals given until then: the interaction load), ``signals_total``, and the means of steps and
-reward over the last ``window`` test problems (``final_steps``, ``final_reward``), the Task
-Model's size at the end (``final_macro``, ``final_micro``) and the run's wall time.
+signals given until then: the interaction load; empty, "never", for a run that never
+converged), ``signals_total``, the run's final steps and reward (``final_steps``,
+``final_reward``: ``experiments.run.metrics.final``, the means over the last ``window`` test
+problems), the Task Model's size at the end (``final_macro``, ``final_micro``) and the run's
+wall time.
 
-Per cell: median and quartiles of problems to convergence (order statistics, a run that never
-converged ranking last; empty where the statistic falls on such a run), converged runs, and the
-two-sided Mann-Whitney U test against the reference cell (runs that never converged counted at
-``problems + 1``) with the Vargha-Delaney A12 (below 0.5: the cell converges faster than the
-reference) and Holm's correction over all the sweep's tests; ``mark`` is Figure 2's mark of
-the Holm-corrected p.
+Per cell: median and quartiles of problems to convergence and the median of signals until
+convergence (the median with "never", ``stats.median_never``: a run that never converged
+ranking last; empty where the statistic falls on such a run), converged runs, and the test
+against the reference cell (``stats.reference_tests``: two-sided Mann-Whitney U, runs that never
+converged counted at ``problems + 1``, the Vargha-Delaney A12, below 0.5: the cell converges
+faster than the reference, Holm's correction over all the sweep's tests); ``mark`` is Figure 2's
+mark of the Holm-corrected p.
 """
 
 from __future__ import annotations
@@ -26,11 +29,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from experiments.analysis import stats
 from experiments.run import folder as runfolder
-from experiments.run.metrics import convergence_problem
+from experiments.run.metrics import convergence_problem, final
 from experiments.run.trials import read_trials
 from experiments.study.folder import MANIFEST, read_failure, run_dir
 from experiments.study.spec import Cell
@@ -107,7 +108,6 @@ def run_row(root: Path, cell: Cell, seed: int) -> dict[str, Any] | None:
             return None
         return {**row, "status": "failed", "error": failure.get("error")}
     trials = read_trials(folder / "trials.csv")
-    test = [t for t in trials if t["mode"] == "exploit"][-window:]
     conv = convergence_problem(trials, window)
     last = trials[-1]
     return {
@@ -117,8 +117,8 @@ def run_row(root: Path, cell: Cell, seed: int) -> dict[str, Any] | None:
         "problems_to_convergence": conv,
         "signals_to_convergence": int(trials[conv - 1]["signals"]) if conv is not None else None,
         "signals_total": int(last["signals"]),
-        "final_steps": _mean([t["steps"] for t in test]),
-        "final_reward": _mean([t["reward"] for t in test]),
+        "final_steps": final(trials, "steps", window),
+        "final_reward": final(trials, "reward", window),
         "final_macro": int(last["macro"]),
         "final_micro": int(last["micro"]),
         "wall_s": float(summary["wall_s"]),
@@ -156,17 +156,17 @@ def cell_rows(
     for r in runs:
         by_cell[r["cell"]].append(r)
     ok = {k: [r for r in rs if r["status"] == "ok"] for k, rs in by_cell.items()}
-
-    def horizon(key: str) -> list[int]:
-        return stats.horizon_values(
-            [r["problems_to_convergence"] for r in ok[key]],
-            int(cells_by_key[key].config["run"]["problems"]),
+    horizons = {
+        c.key: stats.horizon_values(
+            [r["problems_to_convergence"] for r in ok[c.key]], int(c.config["run"]["problems"])
         )
-
-    cells_by_key = {c.key: c for c in cells}
+        for c in cells
+    }
+    refs = {c.key: reference if isinstance(reference, str) else reference[c.key] for c in cells}
+    tests = stats.reference_tests(horizons, refs)
     rows = []
     for c in cells:
-        ref = reference if isinstance(reference, str) else reference[c.key]
+        ref = refs[c.key]
         rs = ok[c.key]
         conv = [r["problems_to_convergence"] for r in rs]
         summary = stats.convergence_stats(conv)
@@ -182,8 +182,8 @@ def cell_rows(
             "q3": stats.quantile(conv, 0.75) if rs else None,
             "min": summary["min"],
             "max": summary["max"],
-            "signals_to_convergence_median": _median(
-                [r["signals_to_convergence"] for r in rs if r["converged"]]
+            "signals_to_convergence_median": stats.median_never(
+                [r["signals_to_convergence"] for r in rs]
             ),
             "signals_total_median": _median([r["signals_total"] for r in rs]),
             "final_steps_median": _median([r["final_steps"] for r in rs]),
@@ -193,23 +193,8 @@ def cell_rows(
             "reference": c.key == ref,
             "reference_cell": ref,
         }
-        if c.key != ref and rs and ok.get(ref):
-            x, y = horizon(c.key), horizon(ref)
-            mw = stats.mann_whitney(x, y)
-            effect = stats.a12(x, y)
-            row.update(
-                {
-                    "U": mw["U"],
-                    "p": mw["p"],
-                    "a12": effect,
-                    "a12_magnitude": stats.a12_magnitude(effect),
-                }
-            )
+        row.update(tests[c.key])
         rows.append(row)
-    adjusted = stats.holm([r.get("p") for r in rows])
-    for r, p in zip(rows, adjusted):
-        r["p_holm"] = p
-        r["mark"] = stats.significance_mark(p) if p is not None else None
     return rows
 
 
@@ -241,13 +226,8 @@ def _field(v: Any) -> str:
     return str(v)
 
 
-def _mean(xs: Sequence[float]) -> float | None:
-    return float(np.mean(xs)) if len(xs) else None
-
-
 def _median(xs: Sequence[float | None]) -> float | int | None:
-    xs = [x for x in xs if x is not None]
-    if not xs:
-        return None
-    m = float(np.median(xs))
-    return int(m) if m.is_integer() else m
+    """The median of a figure every run has (a None, a run without it, is left out: no run of
+    these figures "never" gets there), whole numbers as ints."""
+    m = stats.median_never([float(x) for x in xs if x is not None])
+    return int(m) if m is not None and m.is_integer() else m

@@ -38,8 +38,10 @@ from typing import Any
 import numpy as np
 
 from experiments import bench
+from experiments.analysis import stats
 from experiments.bench.tables import text_table
 from experiments.run.config import EXPLOIT_LEARNING
+from experiments.run.metrics import BENCHMARK_WINDOW, first_streak
 from sgxcs.files import write_text_atomic
 
 #: The benchmark configs compared by default, and the long ones ``--long`` adds.
@@ -47,7 +49,7 @@ DEFAULT = ("mux6", "mux11", "mux20", "woods2", "maze4")
 LONG = ("mux37", "maze5", "maze6")
 SYSTEMS = ("sgxcs", "xcsf")
 #: Exploit problems over which the figures are taken (Butz & Wilson's, xcsf's).
-WINDOW = 1000
+WINDOW = BENCHMARK_WINDOW
 DEFAULT_JSON = Path("results") / "bench" / "learning.json"
 #: The figures of each kind of problem: (key, label, higher is better).
 FIGURES: dict[str, tuple[tuple[str, str], ...]] = {
@@ -72,26 +74,13 @@ def json_default(x: Any) -> Any:
 
 def streak(outcomes: Iterable[float], window: int = WINDOW) -> int | None:
     """Explore problems done when the last ``window`` exploit problems were first all correct
-    (explore and exploit alternate, explore first: exploit j comes after j + 1 explores);
-    None when they never were."""
-    run = 0
-    for j, ok in enumerate(outcomes):
-        run = run + 1 if ok else 0
-        if run >= window:
-            return j + 1
-    return None
+    (explore and exploit alternate, explore first: the j-th exploit problem comes after j
+    explores, so it is the run's one streak, ``metrics.first_streak``); None when never."""
+    return first_streak(outcomes, window)
 
 
-def median(values: list[float | None]) -> float | None:
-    """Median, counting None ("never") as larger than every number."""
-    xs = sorted(values, key=lambda v: (v is None, 0.0 if v is None else v))
-    n = len(xs)
-    if n == 0:
-        return None
-    if n % 2:
-        return xs[n // 2]
-    a, b = xs[n // 2 - 1], xs[n // 2]
-    return None if a is None or b is None else (a + b) / 2
+#: The median of the seeds' figures, "never" (None) ranking last: the one median with never.
+median = stats.median_never
 
 
 def config_for(problem: bench.Problem, mode: str, n_problems: int) -> dict[str, Any]:

@@ -19,6 +19,7 @@ from gymnasium.envs.registration import EnvSpec
 import envs  # noqa: F401  (registers the sgxcs/ environments)
 from envs import BinaryEncoder
 from envs.teacher import BaseTeacher, build_teacher
+from experiments.run.settings import RunSettings
 from sgxcs.agent import AgentConfig, SociallyGuidedAgent
 from sgxcs.checks import integer, typed_fields
 from sgxcs.config import XCSConfig
@@ -178,8 +179,12 @@ def teacher_env(kind: str, env: gym.Env) -> None:
 
 @dataclass
 class Run:
-    """Everything one run needs, built and seeded."""
+    """Everything one run needs, built and seeded, with what it was built from: its resolved
+    config, its seed and its typed ``[run]`` (so nothing downstream is handed them again)."""
 
+    config: dict[str, Any]
+    seed: int
+    settings: RunSettings
     env: gym.Env
     encode_state: Callable[[Any], np.ndarray]
     encode_signal: Callable[[Any], np.ndarray] | None
@@ -212,6 +217,7 @@ def state_encoder(env: gym.Env):
 
 def build(config: dict[str, Any], seed: int) -> Run:
     """All components of a run from a resolved config (see ``experiments.run.config``)."""
+    settings = RunSettings.from_dict(config.get("run", {}))
     seeds = component_seeds(seed)
     env = make_env(config["run"]["env"], dict(config.get("env", {})))
     if not isinstance(env.action_space, gym.spaces.Discrete):
@@ -241,4 +247,5 @@ def build(config: dict[str, Any], seed: int) -> Run:
     typed_fields(AgentConfig, agent_cfg, "agent option")
     agent = SociallyGuidedAgent(task, social, contingency, AgentConfig.from_dict(agent_cfg))
     explore_rng = np.random.default_rng(seeds["explore"])
-    return Run(env, encode_state, encode_signal, teacher, agent, seeds, explore_rng)
+    return Run(config, int(seed), settings, env, encode_state, encode_signal, teacher, agent, seeds,
+               explore_rng)  # fmt: skip

@@ -30,42 +30,18 @@ from pathlib import Path
 from typing import Any
 
 from envs.teacher import TEACHERS
+from experiments.run.settings import (  # noqa: F401  (the [run] vocabulary, importable here)
+    EXPLOIT_LEARNING,
+    EXPLORATION,
+    HEADLINES,
+    RUN_DEFAULTS,
+    RUN_KEYS,
+    RunSettings,
+)
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 SECTIONS = ("run", "env", "task", "social", "teacher", "contingency", "agent")
-RUN_KEYS: dict[str, type | tuple[type, ...]] = {
-    "env": str,
-    "problems": int,
-    "headline": str,
-    "window": int,
-    "exploit_learning": (str, bool),
-    "exploration": str,
-    "epsilon": (float, int),
-    "p_explore": (float, int),
-    "name": str,
-}
-RUN_DEFAULTS: dict[str, Any] = {
-    "headline": "convergence",
-    "window": 500,
-    "exploit_learning": "none",
-    "exploration": "random",
-    "epsilon": 0.1,
-    "p_explore": 0.5,
-}
-#: What exploit (test) problems learn. "none": nothing (Wilson 1995; Butz & Wilson 2001's
-#: single-step tests; the paper's test problems); "update": the Task Model's [A] is updated but
-#: the GA does not run (XCSJava's and xcsf's multi-step test trials, XCSLib's "update during
-#: test"); "full": they learn as learning problems do, GA included. true/false mean "full"/"none".
-EXPLOIT_LEARNING = ("none", "update", "full")
-#: How learning (explore) problems choose actions. "random": every action uniformly at random
-#: among the supported ones (Wilson 1995, Butz & Wilson 2001); "epsilon_greedy": each step random
-#: with probability ``epsilon``, else greedy (Sutton & Barto); "biased": each learning problem is
-#: a random-action problem with probability ``p_explore``, else a greedy one that still learns
-#: (explore and exploit mixed by chance instead of by the alternation alone). Every strategy
-#: works for every task model: the runner decides per step whether ``act`` explores.
-EXPLORATION = ("random", "epsilon_greedy", "biased")
-HEADLINES = ("mux", "maze", "convergence")
 #: "none" (no teacher) and every kind of the teacher registry (``envs.teacher.TEACHERS``).
 TEACHER_KINDS = ("none", *TEACHERS)
 
@@ -130,6 +106,11 @@ def resolve(config: dict[str, Any], overrides: list[str] | None = None) -> dict[
     return config
 
 
+def settings(config: dict[str, Any]) -> RunSettings:
+    """The typed ``[run]`` of a config (``RunSettings``; refused by name where it is wrong)."""
+    return RunSettings.from_dict(config.get("run", {}))
+
+
 def parse_value(text: str) -> Any:
     """A TOML value (``800``, ``0.5``, ``true``, ``"x"``); bare words are strings."""
     try:
@@ -168,7 +149,8 @@ def apply_override(config: dict[str, Any], item: str) -> None:
 
 
 def check(config: dict[str, Any]) -> None:
-    """Refuse unknown sections, unknown run keys, wrong types and missing essentials by name.
+    """Refuse unknown sections, a bad ``[run]`` (``RunSettings``) and a teacher without its
+    models, by name.
 
     Model sections are checked by the model that reads them (so an unknown XCS parameter is
     refused by ``XCSConfig``, naming it).
@@ -177,39 +159,7 @@ def check(config: dict[str, Any]) -> None:
     if unknown:
         raise ValueError(f"unknown config section(s) {unknown}; expected some of {list(SECTIONS)}")
     _tables(config)
-    run = config.get("run", {})
-    for key, value in run.items():
-        if key not in RUN_KEYS:
-            raise ValueError(f"unknown key run.{key}; expected some of {sorted(RUN_KEYS)}")
-        expected = RUN_KEYS[key]
-        types = expected if isinstance(expected, tuple) else (expected,)
-        if not isinstance(value, types) or (bool not in types and isinstance(value, bool)):
-            names = " or ".join(t.__name__ for t in types)
-            raise ValueError(f"run.{key}={value!r}: expected {names}")
-    for key in ("env", "problems"):
-        if key not in run:
-            raise ValueError(f"config has no run.{key}")
-    if run["problems"] < 1:
-        raise ValueError(f"run.problems={run['problems']}: expected a positive number")
-    if run.get("window", 1) < 1:
-        raise ValueError(f"run.window={run['window']}: expected a positive number")
-    learning = run.get("exploit_learning", "none")
-    if not isinstance(learning, bool) and learning not in EXPLOIT_LEARNING:
-        raise ValueError(
-            f"run.exploit_learning={learning!r}: expected one of {list(EXPLOIT_LEARNING)}"
-        )
-    if run.get("exploration", "random") not in EXPLORATION:
-        raise ValueError(
-            f"run.exploration={run['exploration']!r}: expected one of {list(EXPLORATION)}"
-        )
-    for key in ("epsilon", "p_explore"):
-        if key in run and not 0.0 <= run[key] <= 1.0:
-            raise ValueError(f"run.{key}={run[key]!r}: expected a probability in [0, 1]")
-    name = run.get("name", "run")
-    if not name or name.startswith(".") or "/" in name or "\0" in name:
-        raise ValueError(f"run.name={name!r}: expected a plain folder name (results/NAME/seedS)")
-    if run.get("headline", "convergence") not in HEADLINES:
-        raise ValueError(f"run.headline={run['headline']!r}: expected one of {list(HEADLINES)}")
+    RunSettings.from_dict(config.get("run", {}))
     kind = config.get("teacher", {}).get("kind", "none")
     if kind not in TEACHER_KINDS:
         raise ValueError(f"teacher.kind={kind!r}: expected one of {list(TEACHER_KINDS)}")

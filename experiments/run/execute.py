@@ -71,12 +71,12 @@ def execute(
     writer of ``out`` to finish (else refuse at once)."""
     run = build(config, seed)  # every refusal comes before the output folder is touched
     if out is None:
-        return _execute(config, seed, run, None, progress, on_trial)
+        return _execute(run, None, progress, on_trial)
     runfolder.check_claim(Path(out), "run", part_of)  # before the lock file is written there
     out = runfolder.prepare(Path(out), "--out")
     with runfolder.locked(out / runfolder.LOCK, block=wait):
         runfolder.check_claim(out, "run", part_of)
-        check = runfolder.verify(out, config, seed)
+        check = runfolder.verify(out, run.config, run.seed)
         if check.status == "ok":
             return check.summary
         if check.status == "other" and not replace:
@@ -89,10 +89,12 @@ def execute(
             log(f"sgxcs: {check.why}; redoing the run")
         runfolder.forget(out)
         runfolder.remove_stale(out)
-        return _execute(config, seed, run, out, progress, on_trial)
+        return _execute(run, out, progress, on_trial)
 
 
-def _execute(config, seed, run: Run, out: Path | None, progress, on_trial) -> dict[str, Any]:
+def _execute(
+    run: Run, out: Path | None, progress: bool | None, on_trial: Callable[[Trial], None] | None
+) -> dict[str, Any]:
     warm_up()  # the compiled XCS routines load now, not inside the timed loop
     trials: list[Trial] = []  # read as rows by the summary's headline
     partial = out / runfolder.PARTIAL if out is not None else None
@@ -100,11 +102,11 @@ def _execute(config, seed, run: Run, out: Path | None, progress, on_trial) -> di
     write = f.write if f is not None else None
     if write is not None:
         write(",".join(COLUMNS) + "\n")
-    bar = _progress(config, seed, progress)
+    bar = _progress(run, progress)
     start = time.perf_counter()
     interrupted = False
     try:
-        for trial in iterate(config, seed, run):
+        for trial in iterate(run):
             trials.append(trial)
             if write is not None:
                 write(trial.line())
@@ -125,7 +127,7 @@ def _execute(config, seed, run: Run, out: Path | None, progress, on_trial) -> di
     if interrupted:
         # the count is the file's, whichever statement the interrupt landed on
         raise Interrupted(partial, _whole_rows(partial) if partial else len(trials))
-    summary = make_summary(config, seed, trials, wall, run)
+    summary = make_summary(run, trials, wall)
     if out is not None:
         models = save_models(run, out)
         files = {runfolder.TRIALS: partial, **{p.name: p for p in models}}
@@ -171,16 +173,19 @@ def save_models(run: Run, out: Path) -> list[Path]:
     return written
 
 
-def make_summary(config, seed, trials, wall, run: Run) -> dict[str, Any]:
+def make_summary(run: Run, trials: list[Trial], wall: float) -> dict[str, Any]:
+    """A completed run's ``summary.json`` (less its file records): its config and seed, the
+    version, its size and speed, and its headline figures."""
     N = run.agent.task_model.capacity
+    rs = run.settings
     return {
-        "config": config,
-        "seed": seed,
+        "config": run.config,
+        "seed": run.seed,
         "version": __version__,
         "problems": len(trials),
         "wall_s": round(wall, 3),
         "problems_per_s": round(len(trials) / wall, 1) if wall > 0 else None,
-        "headline": headline(config["run"]["headline"], trials, config["run"]["window"], N),
+        "headline": headline(rs.headline, trials, rs.window, N),
     }
 
 
@@ -194,10 +199,10 @@ def completed(out: Path, config: dict[str, Any], seed: int) -> dict[str, Any] | 
     return check.summary if check.status == "ok" else None
 
 
-def _progress(config: dict[str, Any], seed: int, progress: bool | None):
+def _progress(run: Run, progress: bool | None):
     if progress is False or (progress is None and not sys.stderr.isatty()):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=config["run"]["problems"], desc=f"{config['run'].get('name', 'run')} "
-                f"seed {seed}", unit="problem", mininterval=0.5)  # fmt: skip
+    return tqdm(total=run.settings.problems, desc=f"{run.config['run'].get('name', 'run')} "
+                f"seed {run.seed}", unit="problem", mininterval=0.5)  # fmt: skip

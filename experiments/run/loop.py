@@ -3,10 +3,9 @@ one a ``Trial`` (the agent steps, the env answers, the teacher signals)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Iterator
 
-from experiments.run.build import Run, build
+from experiments.run.build import Run
 from experiments.run.trials import Trial
 from sgxcs.checks import bounded_reward
 
@@ -58,19 +57,18 @@ def run_problem(
                  macro, micro, signals)  # fmt: skip
 
 
-def iterate(config: dict[str, Any], seed: int, run: Run | None = None):
-    """Yield the Trial of every problem of the run described by ``config``: learning and test
+def iterate(run: Run) -> Iterator[Trial]:
+    """Yield the Trial of every problem of ``run`` (built once, by ``build``): learning and test
     problems alternate (learning first); ``run.exploit_learning`` says what test problems learn
-    and ``run.exploration`` how learning problems choose actions (``experiments.run.config``)."""
-    run = run if run is not None else build(config, seed)
-    rc = config["run"]
-    exploit_learning, strategy = rc["exploit_learning"], rc["exploration"]
+    and ``run.exploration`` how learning problems choose actions (``RunSettings``)."""
+    rs = run.settings
+    exploit_learning, strategy = rs.exploit_learning, rs.exploration
     rng = run.explore_rng
-    epsilon = float(rc["epsilon"])
+    epsilon = float(rs.epsilon)
     epsilon_step = (lambda: bool(rng.random() < epsilon)) if strategy == "epsilon_greedy" else None
-    for problem in range(rc["problems"]):
+    for problem in range(rs.problems):
         if problem % 2 == 0:  # a learning problem
-            explore = strategy != "biased" or bool(rng.random() < rc["p_explore"])
+            explore = strategy != "biased" or bool(rng.random() < rs.p_explore)
             trial = run_problem(run, problem, explore, True, explore_step=epsilon_step)
             trial.mode = "explore"  # a learning problem, even when it acted greedily
             yield trial
