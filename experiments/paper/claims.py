@@ -131,6 +131,6 @@ def reading(summary: dict[str, Any]) -> list[str]:
         row(READING_MODEL, xcs),
         row(READING_MODEL, sg),
         "",
-        "A12 below 0.5: the first model needs fewer problems. The README's \"Social guidance\" "
-        "section has the diagnosis and the map of task sizes where guidance pays.",
+        "A12 below 0.5: the first model needs fewer problems. The repository's docs/guidance.md "
+        "has the diagnosis and the map of task sizes where guidance pays.",
     ]
