@@ -66,8 +66,13 @@ def explore_problems_to_streak(trials: Sequence[dict[str, Any]], window: int = 1
 def final(trials: Sequence[dict[str, Any]], key: str, window: int) -> float | None:
     """A run's final ``key``: its mean over the last ``window`` test problems (``run.window``;
     see the module doc); None without test problems."""
-    rows = exploit_rows(trials)[-window:]
-    return float(np.mean([float(t[key]) for t in rows])) if rows else None
+    return final_of([float(t[key]) for t in exploit_rows(trials)], window)
+
+
+def final_of(values: Sequence[float], window: int) -> float | None:
+    """``final`` of one figure's per-test-problem values, in order (a page's column of them)."""
+    last = np.asarray(values, dtype=float)[-window:]
+    return float(np.mean(last)) if last.size else None
 
 
 def headline(kind: str, trials: Sequence[dict[str, Any]], window: int, N: int | None) -> dict:
