@@ -177,9 +177,9 @@ def test_row3_older_folders_still_open_and_resume(made, tmp_path, capsys):
     assert main(["figures", str(sweep)]) == 0
     assert main(["figures", str(repro)]) == 0
     capsys.readouterr()
-    assert main(sweep_argv(made["spec"], sweep)) == 0
+    assert main([*sweep_argv(made["spec"], sweep), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["runs_skipped"] == 4
-    assert main(reproduce_argv(repro)) == 0
+    assert main([*reproduce_argv(repro), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["runs_skipped"] == 2
     for key, root in (("s", sweep), ("r", repro)):
         now = snapshot(root / "runs")
@@ -415,7 +415,7 @@ def test_row13_an_edited_error_record_is_no_failure(made, tmp_path, capsys):
     folder = root / "runs" / RUN_CELL / "seed0"
     runfolder.forget(folder)
     (folder / "error.json").write_text("[1, 2]")
-    assert main(["figures", str(root)]) == 0
+    assert main(["figures", str(root), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["runs"]["missing"] == 1
 
 

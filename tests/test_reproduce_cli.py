@@ -186,7 +186,7 @@ def test_compare_any_models_in_process(tmp_path, capsys):
     out = tmp_path / "cmp"
     args = ["compare", "xcs", str(path), "xcs:task.N=300", "--runs", "1", "--problems", "60",
             "--window", "3", "--smooth", "5", "--jobs", "1", "--quiet",
-            "--out", str(out)]  # fmt: skip
+            "--out", str(out), "--json"]  # fmt: skip
     assert main(args) == 0
     printed = json.loads(capsys.readouterr().out)
     assert set(printed["convergence"]) == {"XCS", "mine", "XCS (task.N=300)"}

@@ -28,6 +28,7 @@ from experiments.study import compute
 from experiments.study import ray as ray_backend
 from experiments.study import spec as spec_mod
 from experiments.study.backends import INTERRUPTED, LocalBackend, Task
+from experiments.study.grid import matches
 from experiments.study.ray import RayBackend
 from experiments.study.spec import KEY_MAX, MAX_RUNS, cell_key, grid_size, parse_spec
 
@@ -118,7 +119,7 @@ def test_a_huge_grid_is_refused_by_its_size_before_any_cell_is_built(monkeypatch
     def no_build(*args, **kwargs):
         raise AssertionError("a cell was built")
 
-    monkeypatch.setattr(spec_mod, "cell_config", no_build)
+    monkeypatch.setattr(spec_mod, "model_cell", no_build)
     with pytest.raises(ValueError) as e:
         spec(huge_axes())
     text = str(e.value)
@@ -150,7 +151,7 @@ def test_the_grid_size_is_exact_with_overlapping_exclusions():
     for k in range(len(exclusions) + 1):
         for chosen in itertools.combinations(exclusions, k):
             combos = [dict(zip(names, c)) for c in itertools.product(*axes.values())]
-            want = sum(not any(spec_mod._matches(v, e) for e in chosen) for v in combos)
+            want = sum(not any(matches(v, e) for e in chosen) for v in combos)
             assert grid_size(axes, list(chosen)) == (want, True)
 
 

@@ -176,7 +176,7 @@ def test_figures_redraws_a_sweep_from_its_runs(reference, tmp_path, capsys):
     table = (root / "table.csv").read_bytes()
     for name in ("table.csv", "cells.csv", "report.md", plots.HEATMAP):
         (root / name).unlink()
-    assert main(["figures", str(root)]) == 0
+    assert main(["figures", str(root), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["runs"]["done"] == N_RUNS
     assert (root / "table.csv").read_bytes() == table
     for name in ("cells.csv", "report.md", plots.HEATMAP):
@@ -196,7 +196,8 @@ def test_a_changed_spec_never_mixes_with_old_results(reference, tmp_path, capsys
     # alone and reported; only the new seed's runs are computed
     grown = SPEC.replace("seeds = 2", "seeds = 3").replace("[1, 0.8]", "[1]")
     spec = write_spec(tmp_path, grown)
-    assert main(["sweep", str(spec), "--out", str(root), "--quiet", "--jobs", "1"]) == 0
+    argv = ["sweep", str(spec), "--out", str(root), "--quiet", "--jobs", "1", "--json"]
+    assert main(argv) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["runs_skipped"] == 4 and printed["runs_computed"] == 2
     summary = json.loads((root / "summary.json").read_text())

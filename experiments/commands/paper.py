@@ -6,9 +6,10 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
 
+from experiments.commands.printing import _lines, print_result
 from experiments.commands.study import figures as study_figures
+from experiments.commands.study import make_backend
 from experiments.paper import results
 from experiments.paper.reproduce import DEFAULT_MODELS, redraw, reproduce
 from experiments.run import folder as runfolder
@@ -49,37 +50,28 @@ def _add_run_options(p: argparse.ArgumentParser, default_out: str) -> None:
         "e.g. --set agent.bootstrap_experience=false (repeatable)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")  # fmt: skip
-
-
-def _print_result(out: Path, result: dict[str, Any]) -> None:
-    summary, timing = result["summary"], result["timing"]
-    print(json.dumps({
-        "out": str(out),
-        "wall_s": timing["wall_s"],
-        "runs_computed": timing["runs_computed"],
-        "runs_skipped": timing["runs_skipped"],
-        "convergence": {
-            m["label"]: {k: m[k] for k in ("median", "min", "max", "converged", "runs")}
-            for m in summary["models"].values()
-        },
-        "tests": [{"a": t["a"], "b": t["b"], "p": t["p"], "mark": t["mark"], "a12": t["a12"]}
-                  for t in summary["tests"]],
-        "table2_recovered": (summary["table2"] or {}).get("recovered"),
-        "report": str(out / "report.md"),
-    }, indent=2))  # fmt: skip
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local worker processes (default) or Ray (pip install -e '.[ray]')")
+    p.add_argument("--address", help="ray: a running cluster's address (without it a local Ray "
+                   "instance is started and stopped)")
+    p.add_argument("--retries", type=int, default=2,
+                   help="times a run whose worker died is started again (default 2)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")  # fmt: skip
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
+    backend = make_backend(args)
     try:
         result = reproduce(out, args.models, args.runs, args.problems, args.window, args.smooth,
-                           args.jobs, args.set, progress=not args.quiet)  # fmt: skip
+                           args.jobs, args.set, progress=not args.quiet,
+                           backend=backend)  # fmt: skip
     except KeyboardInterrupt:
         raise KeyboardInterrupt(
             f"interrupted; the completed runs in {out} are kept and the same command "
             "finishes the others"
         ) from None
-    _print_result(out, result)
+    print_result(out, result, args.json)
     return 0
 
 
@@ -102,6 +94,9 @@ def _cmd_figures(args: argparse.Namespace) -> int:
             raise ValueError(f"--{name} {v}: expected a positive number up to {results.LIMIT}")
     with locked(root / LOCK, block=False):
         summary = redraw(root, args.window, args.smooth)
+    if not args.json:
+        print("\n".join(_lines(root, summary, None)))
+        return 0
     print(json.dumps({
         "out": str(root),
         "convergence": {m["label"]: {k: m[k] for k in ("median", "min", "max", "converged")}
@@ -150,4 +145,5 @@ def add_commands(sub) -> None:
     )
     f.add_argument("--smooth", type=int, default=None,
                    help="moving-average window (default: the reproduction's)")  # fmt: skip
+    f.add_argument("--json", action="store_true", help="print the summary as JSON")
     f.set_defaults(func=_cmd_figures)

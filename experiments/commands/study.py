@@ -23,17 +23,48 @@ def make_backend(args: argparse.Namespace):
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from experiments.api import run_study
+    from experiments.api import page_of, run_study
     from experiments.study.engine import check_folders
     from experiments.study.spec import load_spec
 
     spec = load_spec(args.spec, args.seeds, args.set, args.max_runs)
     out = Path(args.out) if args.out else Path("results") / "sweeps" / spec.name
-    check_folders(out, spec)  # a folder it cannot write, or of another kind: refused now
+    page = page_of(spec)
+    check_folders(out, spec, page.kind)  # a folder it cannot write, or of another kind: now
     backend = make_backend(args)
     result = run_study(spec, out, backend, progress=not args.quiet, seeds_option=args.seeds)
-    print(json.dumps(_printed(out, result["summary"], result["timing"]), indent=2))
+    if page.name == "paper":
+        from experiments.commands.printing import print_result
+
+        print_result(out, result, args.json)
+        return 0
+    show(_printed(out, result["summary"], result["timing"]), args.json, spec.name)
     return 0
+
+
+def show(printed: dict[str, Any], as_json: bool, name: str = "") -> None:
+    """The JSON (``--json``), or a few human lines ending with the report's path."""
+    if as_json:
+        print(json.dumps(printed, indent=2))
+        return
+    runs = printed["runs"]
+    head = f"sweep {name}: " if name else "sweep: "
+    if "wall_s" in printed:
+        head += (f"{printed['runs_computed']} runs computed, {printed['runs_skipped']} skipped, "
+                 f"{printed['runs_failed']} failed in {printed['wall_s']:.1f} s; ")  # fmt: skip
+    print(f"{head}{runs['done']}/{runs['total']} runs done, {len(printed['cells'])} cells")
+    ref = [c for c, v in printed["cells"].items() if v.get("p_holm") is None]
+    best = sorted(
+        ((v["median"], c) for c, v in printed["cells"].items() if v.get("median") is not None),
+        key=lambda t: t[0],
+    )[:3]
+    if best:
+        print("  fastest medians: " + "; ".join(f"{c} {m:g}" for m, c in best))
+    if ref:
+        print(f"  reference: {', '.join(ref[:3])}")
+    if printed.get("map"):
+        print(f"  map: {printed['map']}")
+    print(f"report: {printed['report']}")
 
 
 def _printed(out: Path, summary: dict[str, Any], timing: dict[str, Any] | None) -> dict[str, Any]:
@@ -49,20 +80,24 @@ def _printed(out: Path, summary: dict[str, Any], timing: dict[str, Any] | None) 
         }
         for c in summary["cells"]
     }
+    if "map" in summary:
+        printed["map"] = str(out / "map.md")
     printed["report"] = str(out / "report.md")
     return printed
 
 
 def figures(root: Path, args: argparse.Namespace) -> int:
     """``sgxcs figures DIR`` for a sweep: the tables, figures and report from the saved runs."""
-    from experiments.analysis.page import redraw
+    from experiments.api import PAGES
     from experiments.run.folder import LOCK, locked
+    from experiments.study.folder import read_manifest
 
     if getattr(args, "window", None) is not None or getattr(args, "smooth", None) is not None:
         raise ValueError("--window / --smooth: a sweep's window is each cell's run.window")
     with locked(Path(root) / LOCK, block=False):
-        summary = redraw(Path(root))
-    print(json.dumps(_printed(Path(root), summary, None), indent=2))
+        page = PAGES.get(read_manifest(Path(root)).get("page", "sweep"), PAGES["sweep"])
+        summary = page.draw(Path(root))
+    show(_printed(Path(root), summary, None), getattr(args, "json", False))
     return 0
 
 
@@ -125,4 +160,5 @@ def add_commands(sub) -> None:
         help="times a run whose worker died is started again (default 2)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_cmd_sweep)

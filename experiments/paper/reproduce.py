@@ -1,9 +1,10 @@
 """``sgxcs reproduce``, ``sgxcs compare`` and ``sgxcs figures``: the paper's section 4.
 
 ``sgxcs reproduce`` runs every model (default: the paper's XCS, SGXCS and RBXCS with Table 1's
-parameters) ``--runs`` times, run k with seed k, in parallel worker processes, then computes the
-statistics and draws the figures (``sgxcs figures DIR`` redraws them from the saved runs). See
-``experiments.paper.results`` for the layout of the output folder.
+parameters) ``--runs`` times, run k with seed k, through the study engine
+(``experiments.study.engine``: local worker processes or a Ray cluster, a run whose worker died
+retried), then computes the statistics and draws the figures (``sgxcs figures DIR`` redraws
+them from the saved runs). See ``experiments.paper.results`` for the layout of the folder.
 
 Resumption: a completed run (its ``summary.json`` present, of the same config and seed, and
 every file of the run matching the size and SHA-256 recorded there; see
@@ -21,134 +22,23 @@ any write: a study, a run or a teaching session given as ``--out`` is refused by
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import sys
-import time
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 from experiments.paper import results
 from experiments.run import folder as runfolder
-from experiments.run.folder import LOCK, locked, remove_stale  # noqa: F401  (LOCK, locked: re-exported)
-from experiments.study.workers import cpu_count, init_worker, limit_torch_threads
+from experiments.run.folder import LOCK, locked  # noqa: F401  (LOCK, locked: the folder's lock)
+from experiments.study.backends import LocalBackend
+from experiments.study.engine import Page, run_sweep
+from experiments.study.spec import Spec
+from experiments.study.workers import cpu_count
 from sgxcs.files import write_text_atomic
 
 #: The paper's three models, and the reading of line 11 that works beside its literal one.
 DEFAULT_MODELS = ("xcs", "sgxcs", "rbxcs", "sgxcs_terminal")
 TIMING = "timing.json"
-
-
-# -- one run, in a worker process --------------------------------------------------------------
-
-
-def run_one(
-    config: dict[str, Any], seed: int, out: str, worker: bool = True, root: str | None = None
-) -> dict[str, Any]:
-    """Run ``config`` with ``seed`` into ``out`` unless it is already complete there; ``root``:
-    the reproduction the run belongs to (its folder's mark says so).
-
-    ``worker``: this is a worker process of a pool, where torch (if a model imported it) gets
-    one thread, as the runs share the CPUs."""
-    # imports envs, which registers the environments
-    from experiments.run.execute import completed, execute
-
-    folder = runfolder.prepare(Path(out), "run folder")
-    done = completed(folder, config, seed)
-    if done is not None:
-        return {"skipped": True, "wall_s": done["wall_s"]}
-    first, ran = [worker], [False]
-
-    def on_trial(_trial) -> None:
-        ran[0] = True
-        if first[0]:  # the models are built now: a neural one may have imported torch
-            first[0] = False
-            limit_torch_threads()
-
-    if worker:
-        limit_torch_threads()
-    # execute locks the folder (waiting for another writer), checks it again and runs
-    summary = execute(config, seed, folder, progress=False, on_trial=on_trial, wait=True,
-                      replace=True, log=lambda message: None,
-                      part_of=None if root is None else Path(root))  # fmt: skip
-    return {"skipped": not ran[0], "wall_s": summary["wall_s"]}
-
-
-def _cost(model: results.Model) -> int:
-    """Rough relative cost of a run, to start the slow runs first (for a balanced pool)."""
-    kind = model.config.get("teacher", {}).get("kind", "none")
-    return model.config["run"]["problems"] * (3 if kind != "none" else 1)
-
-
-def run_all(
-    root: Path, models: list[results.Model], seeds: list[int], jobs: int, progress: bool
-) -> dict[str, Any]:
-    """Every missing run, ``jobs`` at a time; returns counts and times."""
-    pending, skipped = [], 0
-    for m in models:
-        for seed in seeds:
-            d = results.run_dir(root, m.key, seed)
-            check = runfolder.resume_check(d, m.config, seed)
-            if check.status == "ok":
-                skipped += 1
-                continue
-            pending.append((m, seed, d))
-    pending.sort(key=lambda t: -_cost(t[0]))  # stable: model order, then seed order
-    jobs = max(1, min(jobs, len(pending))) if pending else jobs
-    bar = None
-    if progress and pending:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(pending), desc="runs", unit="run", file=sys.stderr, mininterval=0.5)
-    computed = 0
-
-    def finished(m: results.Model, seed: int, result: dict[str, Any]) -> None:
-        nonlocal computed, skipped
-        computed += not result["skipped"]
-        skipped += result["skipped"]
-        if bar is not None:
-            bar.set_postfix_str(f"{m.label} seed {seed}: {result['wall_s']:.1f} s", refresh=False)
-            bar.update(1)
-
-    start = time.perf_counter()
-    try:
-        if jobs == 1 or not pending:
-            for m, seed, d in pending:
-                finished(m, seed, run_one(m.config, seed, str(d), False, str(root)))
-        else:
-            ctx = get_context("spawn")
-            with ProcessPoolExecutor(jobs, mp_context=ctx, initializer=init_worker,
-                                     initargs=(os.getpid(),)) as pool:  # fmt: skip
-                futures = {
-                    pool.submit(run_one, m.config, seed, str(d), True, str(root)): (m, seed)
-                    for m, seed, d in pending
-                }
-                try:
-                    todo = set(futures)
-                    while todo:
-                        done, todo = wait(todo, return_when=FIRST_COMPLETED)
-                        for f in done:
-                            finished(*futures[f], f.result())
-                except BaseException:
-                    workers = list((pool._processes or {}).values())
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    for w in workers:  # a running run would go on to its end otherwise
-                        with contextlib.suppress(Exception):
-                            w.terminate()
-                    raise
-    finally:
-        if bar is not None:
-            bar.close()
-    return {
-        "jobs": jobs,
-        "runs_computed": computed,
-        "runs_skipped": skipped,
-        "runs_wall_s": round(time.perf_counter() - start, 3),
-    }
 
 
 # -- the aggregate files -----------------------------------------------------------------------
@@ -242,27 +132,32 @@ def run_time_sum(root: Path, manifest: dict[str, Any]) -> tuple[float, float]:
     return sum(times), max(times, default=0.0)
 
 
-def check_buildable(models: list[results.Model]) -> None:
-    """Build every model's run once (seed 0, nothing run) so that a value only its model can
-    refuse (``task.N=1`` on a task with 6 actions) is refused before any folder is written,
-    naming the model."""
-    from experiments.run.build import build
-
-    for m in models:
-        try:
-            build(m.config, 0).env.close()
-        except ValueError as e:
-            raise ValueError(f"model {m.spec!r}: {e}") from None
+def _run_times(root: Path, manifest: dict[str, Any]) -> dict[str, Any]:
+    total, slowest = run_time_sum(root, manifest)
+    return {"cpus": cpu_count(), "run_time_sum_s": round(total, 3),
+            "slowest_run_s": round(slowest, 3)}  # fmt: skip
 
 
-def check_folders(root: Path, models: list[results.Model], runs: int) -> None:
-    """Refuse, before any write, a folder that is not a reproduction (a study, a run, a
-    teaching session) or whose run folders are not its own, naming the folder."""
-    runfolder.check_output_folder(root, "--out")
-    runfolder.check_claim(root, "reproduction")
-    for m in models:
-        for seed in range(runs):
-            runfolder.check_claim(results.run_dir(root, m.key, seed), "run", root)
+#: The paper's page: the engine computes a reproduction's runs, this draws its folder.
+PAGE = Page(
+    name="paper",
+    kind="reproduction",
+    draw=lambda root, timing=None: redraw(root, timing=timing),
+    make_manifest=results.manifest_of,
+    write_manifest=results.write_manifest,
+    previous=lambda root, manifest: previous_invocations(root, manifest),
+    extra_timing=_run_times,
+    replaces=True,
+)
+
+
+def run_paper(
+    spec: Spec, out: Path, backend: Any = None, progress: bool = True
+) -> dict[str, Any]:
+    """Run (or finish) the paper page's study ``spec`` into ``out`` through the study engine and
+    draw its page; ``{"summary": ..., "timing": ...}``."""
+    backend = LocalBackend() if backend is None else backend
+    return run_sweep(spec, Path(out), backend, progress, page=PAGE)
 
 
 def reproduce(
@@ -275,49 +170,17 @@ def reproduce(
     jobs: int | None = None,
     overrides: list[str] | None = None,
     progress: bool = True,
+    backend: Any = None,
+    retries: int = 2,
 ) -> dict[str, Any]:
-    """Run (or finish) a reproduction into ``out`` and write its aggregate files."""
-    start = time.perf_counter()
-    load_start = os.getloadavg()[0]
+    """Run (or finish) a reproduction into ``out`` and write its aggregate files: the study
+    ``results.paper_spec`` gives, through the engine (``backend``, default ``jobs`` local
+    worker processes, a run whose worker died started again ``retries`` times)."""
     for name, v in (("runs", runs), ("problems", problems), ("window", window),
                     ("smooth", smooth)):  # fmt: skip
         if v < 1 or v > results.LIMIT:
             raise ValueError(f"--{name} {v}: expected a positive number up to {results.LIMIT}")
-    overrides = list(overrides or [])
-    resolved = results.resolve_models(list(models), problems, window, overrides)
-    for o in overrides:
-        section = o.split("=", 1)[0].split(".", 1)[0].strip()
-        if not any(section in m.config for m in resolved):
-            raise ValueError(f"--set {o!r}: no model has a [{section}] section")
-    check_buildable(resolved)
-    check_folders(Path(out), resolved, runs)  # before the lock file is written there
-    root = runfolder.prepare(Path(out), "--out")
-    with locked(root / LOCK, block=False):
-        check_folders(root, resolved, runs)
-        runfolder.claim(root, "reproduction")  # the first write
-        remove_stale(root)
-        if (root / "configs").is_dir():
-            remove_stale(root / "configs")
-        manifest = results.make_manifest(resolved, runs, problems, window, smooth, overrides)
-        history = previous_invocations(root, manifest)
-        results.write_manifest(root, manifest)
-        jobs = cpu_count() if not jobs or jobs < 1 else jobs
-        counts = run_all(root, resolved, manifest["seeds"], jobs, progress)
-        agg = time.perf_counter()
-        timing: dict[str, Any] = {}
-
-        def finish() -> dict[str, Any]:
-            total, slowest = run_time_sum(root, manifest)
-            now = time.perf_counter()
-            timing.update(counts)
-            timing.update({"aggregate_s": round(now - agg, 3), "wall_s": round(now - start, 3)})
-            timing["load_average"] = [round(load_start, 2), round(os.getloadavg()[0], 2)]
-            return {
-                "cpus": cpu_count(),
-                "run_time_sum_s": round(total, 3),
-                "slowest_run_s": round(slowest, 3),
-                "invocations": history + [timing],
-            }
-
-        summary = redraw(root, timing=finish)
-    return {"summary": summary, "timing": timing}
+    spec = results.paper_spec(list(models), runs, problems, window, smooth, overrides)
+    if backend is None:
+        backend = LocalBackend(jobs or 0, retries)
+    return run_paper(spec, Path(out), backend, progress)

@@ -21,7 +21,6 @@ A model is the name of a bundled config (``buttons_xcs``; aliases ``xcs``, ``sgx
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,101 +31,101 @@ from experiments.analysis import stats
 from experiments.run import config as cfg
 from experiments.run import folder as runfolder
 from experiments.run.config import to_toml
-from experiments.run.metrics import convergence_problem
+from experiments.run.metrics import convergence_problem, final_of
 from experiments.run.trials import read_trials
 from experiments.study.folder import run_dir
+from experiments.study.models import config_name, split_spec  # noqa: F401  (split_spec: API)
+from experiments.study.spec import Cell, Spec, parse_spec
 from sgxcs.files import write_text_atomic
 
 MANIFEST = "reproduction.json"
 FORMAT = "sgxcs.reproduction"
 FORMAT_VERSION = 1
 
-ALIASES = {"xcs": "buttons_xcs", "sgxcs": "buttons_sgxcs", "rbxcs": "buttons_rbxcs",
-           "sgxcs_terminal": "buttons_sgxcs_terminal"}  # fmt: skip
 PAPER_MODELS = ("buttons_xcs", "buttons_sgxcs", "buttons_rbxcs")
 #: The reading of line 11 that makes guidance work (README, "Social guidance"): the
 #: reproduction's fourth model, beside the paper's literal reading.
 READING_MODEL = "buttons_sgxcs_terminal"
 LABELS = {"buttons_xcs": "XCS", "buttons_sgxcs": "SGXCS", "buttons_rbxcs": "RBXCS",
           READING_MODEL: "SGXCS-terminal"}  # fmt: skip
-_OVERRIDE_SPLIT = re.compile(r",(?=[A-Za-z_][\w-]*\.[A-Za-z_][\w-]*=)")
-_UNSAFE = re.compile(r"[^A-Za-z0-9._=+,-]")
+#: A model of a reproduction is a cell of its study (the model axis's value is ``.spec``).
+Model = Cell
 
 
-@dataclass(frozen=True)
-class Model:
-    """One model of a reproduction: its folder name, its label in figures, the text it was given
-    as, and its resolved config."""
-
-    key: str
-    label: str
-    spec: str
-    config: dict[str, Any]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"key": self.key, "label": self.label, "spec": self.spec, "config": self.config}
+def label_of(spec: str, config: dict[str, Any]) -> str:
+    """A model's label in figures: the paper's name of its config (``LABELS``) or the config's
+    name, with its own overrides in parentheses (unless one of them names the run)."""
+    name, own = config_name(spec)
+    stem = cfg.load(name)["run"]["name"]
+    label = LABELS.get(stem, stem)
+    if own and not any(o.strip().startswith("run.name=") for o in own):
+        label = f"{label} ({', '.join(own)})"
+    return label
 
 
-def split_spec(spec: str) -> tuple[str, list[str]]:
-    """``NAME_OR_PATH[:section.key=value,...]`` -> (name or path, overrides)."""
-    if ":" in spec:
-        head, tail = spec.split(":", 1)
-        if "=" in tail and not Path(spec).exists():
-            return head, [s for s in _OVERRIDE_SPLIT.split(tail) if s]
-    return spec, []
+def paper_spec(
+    specs: list[str] | tuple[str, ...],
+    runs: int | list[int],
+    problems: int,
+    window: int,
+    smooth: int = 500,
+    overrides: list[str] | None = None,
+    name: str = "reproduce",
+) -> Spec:
+    """The study a reproduction is: a model axis (each model optionally with its own
+    overrides), seeds 0..runs-1, ``run.problems`` and ``run.window`` fixed, the common
+    ``overrides`` where a model takes them (``experiments.study.grid``), the paper's page."""
+    for o in overrides or []:
+        section, key, _ = cfg.parse_override(o)
+        if section == "run" and key in ("problems", "window"):
+            raise ValueError(f"--set {o!r}: run.{key} is set for every model by --{key}, not --set")
+    if not specs:
+        raise ValueError("no models to run")
+    data = {
+        "sweep": {"name": name, "page": "paper", "models": list(specs), "seeds": runs,
+                  "smooth": smooth},
+        "fixed": {"run": {"problems": problems, "window": window}},
+    }  # fmt: skip
+    spec = parse_spec(data, name, None, overrides, 10**9)
+    for cell in spec.cells:
+        for key, wanted in (("problems", problems), ("window", window)):
+            if cell.config["run"][key] != wanted:
+                raise ValueError(
+                    f"model {cell.spec!r}: run.{key} is set for every model by --{key}, not --set"
+                )
+    return spec
 
 
 def resolve_models(
     specs: list[str], problems: int, window: int, overrides: list[str] | None = None
 ) -> list[Model]:
     """The models named by ``specs``, each with ``run.problems``, ``run.window``, then the common
-    ``overrides`` (only on sections the model's config has: ``agent.*`` does not touch XCS, which
-    has no social machinery), then its own overrides (always applied)."""
-    models: list[Model] = []
-    for spec in specs:
-        name, own = split_spec(spec)
-        name = ALIASES.get(name, name)
-        path = cfg.resolve_path(name)
-        base = cfg.load(path)
-        common = [o for o in overrides or [] if _section(o) in base]
-        config = cfg.load(path, [f"run.problems={problems}", f"run.window={window}"] + common + own)
-        for key, wanted in (("problems", problems), ("window", window)):
-            if config["run"][key] != wanted:
-                raise ValueError(
-                    f"model {spec!r}: run.{key} is set for every model by --{key}, not --set"
-                )
-        stem = base["run"]["name"]
-        key = config["run"]["name"]
-        label = LABELS.get(stem, stem)
-        if own and not any(o.strip().startswith("run.name=") for o in own):
-            key = _UNSAFE.sub("_", f"{stem}+{','.join(own)}")
-            label = f"{label} ({', '.join(own)})"
-            config["run"]["name"] = key
-        if not key or key.startswith(".") or "/" in key or "\0" in key:
-            raise ValueError(f"model {spec!r}: run.name {key!r} cannot name a folder")
-        if any(m.key == key for m in models):
-            raise ValueError(f"model {spec!r} is listed twice (as {key!r})")
-        models.append(Model(key, label, spec, config))
-    if not models:
-        raise ValueError("no models to run")
-    return models
-
-
-def _section(override: str) -> str:
-    return cfg.parse_override(override)[0]  # a malformed --set refused here, showing the form
+    ``overrides`` (where the model takes them: ``agent.*`` does not touch XCS, which has no social
+    machinery), then its own overrides (always applied); labelled as in the figures."""
+    cells = paper_spec(specs, 1, problems, window, overrides=overrides).cells
+    return [Cell(c.key, label_of(c.spec, c.config), c.values, c.config) for c in cells]
 
 
 # -- the manifest -----------------------------------------------------------------------------
 
 
 def make_manifest(
-    models: list[Model], runs: int, problems: int, window: int, smooth: int, overrides: list[str]
+    models: list[Model],
+    runs: int | list[int],
+    problems: int,
+    window: int,
+    smooth: int,
+    overrides: list[str],
 ) -> dict[str, Any]:
+    """The reproduction's manifest (``page``: the paper's; models with their labels)."""
     return {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
-        "models": [m.to_dict() for m in models],
-        "seeds": list(range(runs)),
+        "page": "paper",
+        "models": [
+            {"key": m.key, "label": m.label, "spec": m.spec, "config": m.config} for m in models
+        ],
+        "seeds": list(range(runs)) if isinstance(runs, int) else list(runs),
         "problems": problems,
         "window": window,
         "smooth": smooth,
@@ -212,7 +211,23 @@ def check_manifest(manifest: dict[str, Any], path: Path) -> None:
 
 
 def models_of(manifest: dict[str, Any]) -> list[Model]:
-    return [Model(m["key"], m["label"], m["spec"], m["config"]) for m in manifest["models"]]
+    return [
+        Cell(m["key"], m["label"], {"model": m["spec"]}, m["config"]) for m in manifest["models"]
+    ]
+
+
+def manifest_of(spec: Spec) -> dict[str, Any]:
+    """The manifest of a paper page's study (one ``run.problems`` and ``run.window`` for all)."""
+    runs = {(c.config["run"]["problems"], c.config["run"]["window"]) for c in spec.cells}
+    if len(runs) != 1:
+        raise ValueError(
+            f"{spec.path}: a paper page needs one run.problems and run.window for every model; "
+            f"got {sorted(runs)}"
+        )
+    ((problems, window),) = runs
+    models = [Cell(c.key, label_of(c.spec, c.config), c.values, c.config) for c in spec.cells]
+    smooth = spec.options.get("smooth", 500)
+    return make_manifest(models, spec.seeds, problems, window, smooth, spec.overrides)
 
 
 # -- loading runs -----------------------------------------------------------------------------
@@ -272,18 +287,17 @@ def load_runs(root: Path, manifest: dict[str, Any], window: int) -> dict[str, li
 # -- the aggregate summary --------------------------------------------------------------------
 
 
-def curve_figures(runs: list[RunData], smooth: int) -> dict[str, Any]:
-    """Per model, medians over runs of: the mean over all test problems, and the last smoothed
-    value (the mean of the last ``smooth`` test problems), of steps, reward and population."""
+def curve_figures(runs: list[RunData], window: int) -> dict[str, Any]:
+    """Per model, medians over runs of: the mean over all test problems, and the final value
+    (``metrics.final``: the mean of the last ``window`` test problems), of steps, reward and
+    population."""
     out: dict[str, Any] = {}
     for name in ("steps", "reward", "macro"):
         series = [getattr(r, name) for r in runs if getattr(r, name).size]
         if not series:
             continue
         out[f"{name}_mean_over_test"] = float(np.median([s.mean() for s in series]))
-        out[f"{name}_final"] = float(
-            np.median([stats.moving_average(s, smooth)[-1] for s in series])
-        )
+        out[f"{name}_final"] = float(np.median([final_of(s, window) for s in series]))
     signals = [r.signals[-1] for r in runs if r.signals.size]
     if signals:
         out["signals_total"] = float(np.median(signals))
@@ -311,7 +325,7 @@ def summarize(
             "missing_seeds": [s for s in manifest["seeds"] if s not in done],
             "problems_to_convergence": values,
             **stats.convergence_stats(values),
-            "curves": curve_figures(rs, smooth),
+            "curves": curve_figures(rs, window),
         }
     convergence = {k: v["problems_to_convergence"] for k, v in models.items()}
     return {
@@ -327,6 +341,19 @@ def summarize(
         ),
         "never_converged_counts_as": problems + 1,
         "models": models,
+        # the one rule: each model against the first (XCS in the paper), Holm-corrected
+        "tests_vs_reference": _reference_tests(convergence, problems),
+        # the paper page's addition: every pair, uncorrected (Figure 2's marks)
         "tests": stats.pairwise_tests(convergence, problems),
         "table2": table2,
     }
+
+
+def _reference_tests(convergence: dict[str, list], problems: int) -> dict[str, Any]:
+    """``stats.reference_tests`` of every model against the first one (the reference)."""
+    if not convergence:
+        return {}
+    ref = next(iter(convergence))
+    horizons = {k: stats.horizon_values(v, problems) for k, v in convergence.items()}
+    tests = stats.reference_tests(horizons, {k: ref for k in convergence})
+    return {k: {"reference": ref, **t} for k, t in tests.items()}

@@ -18,6 +18,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,24 @@ from experiments.study.workers import cpu_count
 SUMMARY = "summary.json"
 REPORT = "report.md"
 TIMING = "timing.json"
+
+
+@dataclass(frozen=True)
+class Page:
+    """What draws a study's folder, and the folder's kind: the engine computes the runs, the page
+    names the folder (``kind``: its claim), writes its manifest and draws it from the saved runs
+    (``draw(root, timing=finish)``). ``extra_timing(root, manifest)``: fields the page adds to
+    ``timing.json`` beside the invocations. ``replaces``: a run folder holding a complete run of
+    another config is redone (a reproduction rerun with other options) instead of refused."""
+
+    name: str
+    kind: str
+    draw: Callable[..., dict[str, Any]]
+    make_manifest: Callable[[Spec], dict[str, Any]] = layout.make_manifest
+    write_manifest: Callable[[Path, dict[str, Any]], None] = layout.write_manifest
+    previous: Callable[[Path, dict[str, Any]], list[dict[str, Any]]] | None = None
+    extra_timing: Callable[[Path, dict[str, Any]], dict[str, Any]] | None = None
+    replaces: bool = False
 
 
 def check_cells(spec: Spec) -> None:
@@ -61,12 +80,12 @@ def pending_runs(root: Path, spec: Spec, log: Any = None) -> tuple[list[Task], i
     return tasks, done
 
 
-def check_folders(root: Path, spec: Spec) -> None:
-    """Refuse, before any write, an output folder that cannot be written, or that is not a
-    study (a run, a reproduction, a teaching session), or whose run folders are not its own,
-    naming the folder."""
+def check_folders(root: Path, spec: Spec, kind: str = "study") -> None:
+    """Refuse, before any write, an output folder that cannot be written, or that is not of this
+    ``kind`` (a study, a reproduction), or whose run folders are not its own, naming the
+    folder."""
     runfolder.check_output_folder(root, "--out")
-    runfolder.check_claim(root, "study")
+    runfolder.check_claim(root, kind)
     if (root / "runs").is_dir():
         for seed in spec.seeds:
             for cell in spec.cells:
@@ -80,28 +99,32 @@ def run_sweep(
     progress: bool = True,
     seeds_option: int | None = None,
     *,
-    page: Callable[..., dict[str, Any]],
+    page: Page | Callable[..., dict[str, Any]],
 ) -> dict[str, Any]:
     """Compute the spec's missing runs into ``root`` with ``backend``, then draw its ``page``
-    (``page(root, timing=finish)``, still under the folder's lock; ``finish()`` gives the
-    timing record once the rest is written)."""
+    (``page.draw(root, timing=finish)``, still under the folder's lock; ``finish()`` gives the
+    timing record once the rest is written). A bare function is a sweep's page drawn by it."""
+    if not isinstance(page, Page):
+        page = Page("sweep", "study", page)
     start = time.perf_counter()
     load_start = os.getloadavg()[0]
     root = Path(root)
     check_cells(spec)
-    check_folders(root, spec)  # before the lock file is written there
+    check_folders(root, spec, page.kind)  # before the lock file is written there
     root = runfolder.prepare(root, "--out")
     with locked(root / LOCK, block=False):
-        check_folders(root, spec)
-        layout.check_conflicts(root, spec.cells, spec.seeds)
-        manifest = layout.make_manifest(spec)
-        manifest["seeds_option"] = seeds_option
-        history = previous_invocations(root, manifest)
-        runfolder.claim(root, "study")  # the first write
+        check_folders(root, spec, page.kind)
+        if not page.replaces:
+            layout.check_conflicts(root, spec.cells, spec.seeds)
+        manifest = page.make_manifest(spec)
+        if page.kind == "study":
+            manifest["seeds_option"] = seeds_option
+        history = (page.previous or previous_invocations)(root, manifest)
+        runfolder.claim(root, page.kind)  # the first write
         for d in (root, root / "configs"):
             if d.is_dir():
                 remove_stale(d)
-        layout.write_manifest(root, manifest)
+        page.write_manifest(root, manifest)
         tasks, skipped = pending_runs(root, spec)
         for t in tasks:  # a damaged or partial run leaves nothing behind
             folder = layout.run_dir(root, t.key, t.seed)
@@ -145,6 +168,7 @@ def run_sweep(
             timing.update(
                 {
                     "backend": backend.describe(),
+                    "jobs": int(getattr(backend, "jobs", 0) or 0),
                     "cpus": cpu_count(),
                     "runs_wall_s": round(runs_wall, 3),
                     "aggregate_s": round(now - agg, 3),
@@ -152,9 +176,10 @@ def run_sweep(
                     "load_average": [round(load_start, 2), round(os.getloadavg()[0], 2)],
                 }
             )
-            return {"invocations": history + [timing]}
+            extra = page.extra_timing(root, manifest) if page.extra_timing else {}
+            return {**extra, "invocations": history + [timing]}
 
-        summary = page(root, timing=finish)
+        summary = page.draw(root, timing=finish)
     return {"summary": summary, "timing": timing}
 
 

@@ -55,6 +55,7 @@ def make_manifest(spec: Spec) -> dict[str, Any]:
     return {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
+        "page": spec.page,
         "spec": spec.to_dict(),
         "seeds": spec.seeds,
         "reference": spec.reference,

@@ -32,21 +32,36 @@ import copy
 import hashlib
 import itertools
 import json
-import math
-import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from experiments.run import config as cfg
+from experiments.study.checks import (
+    _axes,
+    _check_key,
+    _exclusions,
+    _flatten,
+    _is_table_axis,
+    _seeds,
+    _table,
+    _table_axis,
+    _text,
+)
+from experiments.study.grid import ALWAYS_SECTIONS, check_size, grid_size, matches, same_in, takes
+from experiments.study.models import UNSAFE, config_name, model_key, model_text, split_spec
+
+__all__ = ["Cell", "Spec", "load_spec", "parse_spec", "cell_key", "grid_size", "split_spec",
+           "MAX_RUNS", "KEY_MAX", "PAGES", "model_cell"]
 
 SPEC_DIR = Path(__file__).resolve().parents[1] / "sweeps"
 MODEL_AXIS = "model"
-#: Sections a cell may set even when its model's config lacks them (every run has them).
-ALWAYS_SECTIONS = ("run", "env", "task")
-_UNSAFE = re.compile(r"[^A-Za-z0-9._=+,-]")
-_SWEEP_KEYS = ("name", "base", "models", "seeds", "reference")
+_UNSAFE = UNSAFE
+_SWEEP_KEYS = ("name", "base", "models", "seeds", "reference", "page", "smooth")
+#: The pages a study's folder is drawn by: a sweep's tables and figures, the paper's report
+#: (Table 2, Figures 2-5, the claims), the guidance map (a sweep's page and the map table).
+PAGES = ("sweep", "paper", "guidance_map")
 #: The most runs (cells x seeds) a sweep expands without ``--max-runs``: 80 times the bundled
 #: study (12 cells x 10 seeds), already ~53 CPU-hours at its ~19 s a run (a day on 2 cores),
 #: while every cell is expanded and built before the first run starts (~2 ms a cell measured
@@ -70,6 +85,11 @@ class Cell:
     values: dict[str, Any]
     config: dict[str, Any]
 
+    @property
+    def spec(self) -> str:
+        """The model axis value the cell was given as (a config name, path, own overrides)."""
+        return str(self.values.get(MODEL_AXIS, self.config["run"]["name"]))
+
     def to_dict(self) -> dict[str, Any]:
         return {"key": self.key, "label": self.label, "values": self.values, "config": self.config}
 
@@ -91,8 +111,16 @@ class Spec:
     #: key of the reference cell, or, when the reference names some axes only, cell key -> the
     #: key of that cell's own reference (the cell sharing its values on the other axes)
     reference: str | dict[str, str] = ""
+    #: what draws the folder (one of ``PAGES``) and its options (the paper's ``smooth``)
+    page: str = "sweep"
+    options: dict[str, Any] = field(default_factory=dict)
+    #: an axis whose values are tables of settings: axis -> value's name -> its settings
+    tables: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        extra = {"page": self.page, "options": self.options} if self.page != "sweep" else {}
+        if self.tables:
+            extra["tables"] = self.tables
         return {
             "name": self.name,
             "path": self.path,
@@ -104,6 +132,7 @@ class Spec:
             "seeds": self.seeds,
             "overrides": self.overrides,
             "reference": self.reference,
+            **extra,
         }
 
     def cell(self, key: str) -> Cell:
@@ -173,9 +202,25 @@ def parse_spec(
             raise ValueError(f"{where}: sweep.models={models!r}: expected a list of config names")
         if len(set(models)) != len(models):
             raise ValueError(f"{where}: sweep.models lists a model twice: {models}")
-    axes = _axes(
-        _flatten(_table(data.get("axes", {}), f"{where}: [axes]"), f"{where}: axes"), where
-    )
+    page = sweep.get("page", "sweep")
+    if page not in PAGES:
+        raise ValueError(f"{where}: sweep.page={page!r}: expected one of {list(PAGES)}")
+    options: dict[str, Any] = {}
+    if page == "paper":
+        smooth = sweep.get("smooth", 500)
+        if not isinstance(smooth, int) or isinstance(smooth, bool) or not 1 <= smooth <= 10**9:
+            raise ValueError(f"{where}: sweep.smooth={smooth!r}: expected a positive integer")
+        options["smooth"] = smooth
+    elif "smooth" in sweep:
+        raise ValueError(f"{where}: sweep.smooth: only a paper page (sweep.page = 'paper') has it")
+    flat = _flatten(_table(data.get("axes", {}), f"{where}: [axes]"), f"{where}: axes")
+    tables = {k: _table_axis(k, v, where) for k, v in flat.items() if _is_table_axis(v)}
+    axes = _axes({k: (list(tables[k]) if k in tables else v) for k, v in flat.items()}, where,
+                 set(tables))  # fmt: skip
+    if page == "paper" and (models is None or axes):
+        raise ValueError(
+            f"{where}: a paper page compares models: give sweep.models and no [axes]"
+        )
     if models is not None:
         axes = {MODEL_AXIS: list(models), **axes}
     fixed = _flatten(_table(data.get("fixed", {}), f"{where}: [fixed]"), f"{where}: fixed")
@@ -203,6 +248,9 @@ def parse_spec(
         exclude=exclude,
         seeds=seed_list,
         overrides=overrides,
+        page=page,
+        options=options,
+        tables=tables,
     )
     cells = expand(spec)
     reference = _reference(sweep.get("reference"), cells, axes, where)
@@ -213,58 +261,106 @@ def parse_spec(
 
 
 def expand(spec: Spec) -> list[Cell]:
-    """Every cell of the grid (axis order, last axis fastest), exclusions left out."""
+    """Every cell of the grid (axis order, last axis fastest), exclusions left out; a setting of
+    ``[fixed]``, ``--set`` or a table value that no cell takes is refused (``grid.takes``)."""
     names = list(spec.axes)
     cells: list[Cell] = []
     keys: dict[str, dict[str, Any]] = {}
     configs: dict[str, str] = {}  # a config's fingerprint -> the key of the cell that has it
+    used: set[str] = set()
     for combo in itertools.product(*(spec.axes[a] for a in names)):
         values = dict(zip(names, combo))
-        if any(_matches(values, ex) for ex in spec.exclude):
+        if any(matches(values, ex) for ex in spec.exclude):
             continue
-        key = cell_key(values) if values else "all"
+        model = values.get(MODEL_AXIS, spec.base)
+        settings = dict(spec.fixed)
+        strict = {}
+        for a, v in values.items():
+            if a in spec.tables:
+                settings.update(spec.tables[a][v])
+            elif a != MODEL_AXIS:
+                strict[a] = v
+        config, taken = model_cell(model, settings, spec.overrides, strict)
+        used |= taken
+        key = config["run"]["name"] if spec.page == "paper" else (
+            cell_key(values) if values else "all")  # fmt: skip
+        if key in keys and spec.page == "paper":
+            raise ValueError(f"model {model!r} is listed twice (as {key!r})")
         if key in keys:
             raise ValueError(
                 f"cells {keys[key]} and {values} would share the folder {key!r}; "
                 "give the axis values distinct texts"
             )
         keys[key] = values
-        model = values.get(MODEL_AXIS, spec.base)
-        config = cell_config(model, values, spec.fixed, spec.overrides, key)
+        config["run"]["name"] = key
         twin = configs.setdefault(_fingerprint(config), key)
-        if twin != key:
+        if twin != key and spec.page != "paper":  # a paper page may compare a copy by name
             raise ValueError(
                 f"{spec.path}: the cells {twin!r} and {key!r} resolve to the same config: "
                 "their runs would be the same runs twice (and be tested twice); keep one value"
             )
-        cells.append(Cell(key, cell_label(values, names), values, config))
+        label = model_text(model) if spec.page == "paper" else cell_label(values, names)
+        cells.append(Cell(key, label, values, config))
     if not cells:
         raise ValueError(f"{spec.path}: the exclusions leave no cell to run")
+    settings = [*spec.fixed, *(k for t in spec.tables.values() for v in t.values() for k in v)]
+    for item in [*settings, *spec.overrides]:
+        section, name = _setting(item)
+        if f"{section}.{name}" not in used:
+            what = f"--set {item!r}" if "=" in item else f"{spec.path}: {item}"
+            raise ValueError(
+                f"{what}: no model of the study has a [{section}] section that takes {name!r}, "
+                "so it would change nothing"
+            )
     return cells
 
 
-def cell_config(
-    model: str, values: dict[str, Any], fixed: dict[str, Any], overrides: list[str], key: str
-) -> dict[str, Any]:
-    """The resolved config of one cell: the model's config, the fixed values, the axis values
-    (direct values: an axis value keeps its TOML type), then the overrides."""
-    config = copy.deepcopy(cfg.load(model))
-    settings = {**fixed, **{k: v for k, v in values.items() if k != MODEL_AXIS}}
+def _setting(item: str) -> tuple[str, str]:
+    if "=" in item:
+        return cfg.parse_override(item)[:2]
+    section, name = item.split(".", 1)
+    return section, name
+
+
+def model_cell(
+    model: str,
+    settings: dict[str, Any],
+    overrides: list[str],
+    strict: dict[str, Any] | None = None,
+) -> tuple[dict[str, Any], set[str]]:
+    """The resolved config of one cell and the settings it took: the model's config (a name or
+    path, optionally with its own overrides: ``sgxcs:agent.x=y``), the ``settings`` it takes
+    (``[fixed]``, a table value's: ``grid.takes``), the ``strict`` values (a plain axis's: its
+    section must be there), the ``overrides`` it takes, then its own overrides (always applied).
+    ``run.name``: the model's key (``study.models.model_key``)."""
+    name, own = config_name(model)
+    config = copy.deepcopy(cfg.load(name))
+    stem = config["run"]["name"]
+    taken: set[str] = set()
     for k, v in settings.items():
-        section, name = k.split(".", 1)
-        _need_section(config, section, model, k)
-        config.setdefault(section, {})[name] = v
+        section, key = k.split(".", 1)
+        if takes(config, section, key):
+            config.setdefault(section, {})[key] = v
+            taken.add(k)
+    for k, v in (strict or {}).items():
+        section, key = k.split(".", 1)
+        _need_section(config, section, str(model), k)
+        config.setdefault(section, {})[key] = v
+    common = []
     for o in overrides:
-        _need_section(config, cfg.parse_override(o)[0], model, o)
-    config = cfg.resolve(config, overrides)
-    config["run"]["name"] = key
-    return config
+        section, key, _ = cfg.parse_override(o)
+        if takes(config, section, key):
+            common.append(o)
+            taken.add(f"{section}.{key}")
+    config = cfg.resolve(config, common + own)
+    config["run"]["name"] = model_key(stem, own, config)
+    return config, taken
 
 
 def cell_key(values: dict[str, Any]) -> str:
     """The folder name of a cell: ``axis=value`` joined by commas, unsafe characters as ``_``;
     one longer than ``KEY_MAX`` shortened, the same way every time (see ``KEY_MAX``)."""
-    parts = [f"{a}={_text(v if a != MODEL_AXIS else Path(str(v)).stem)}" for a, v in values.items()]
+    parts = [f"{a}={_text(v if a != MODEL_AXIS else model_text(v))}" for a, v in values.items()]
     key = _UNSAFE.sub("_", ",".join(parts))
     if len(key) <= KEY_MAX:
         return key
@@ -296,197 +392,11 @@ def cell_label(values: dict[str, Any], axes: list[str]) -> str:
         short = {a: a for a in axes}
     parts = []
     for a, v in values.items():
-        parts.append(Path(str(v)).stem if a == MODEL_AXIS else f"{short[a]}={_text(v)}")
+        parts.append(model_text(v) if a == MODEL_AXIS else f"{short[a]}={_text(v)}")
     return ", ".join(parts) or "all"
 
 
-def _text(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    return str(v)
-
-
-def _matches(values: dict[str, Any], exclusion: dict[str, list[Any]]) -> bool:
-    return all(_same_in(values[k], vs) for k, vs in exclusion.items())
-
-
-def _same_in(v: Any, vs: list[Any]) -> bool:
-    return any(type(v) is type(w) and v == w or _num_eq(v, w) for w in vs)
-
-
-def _num_eq(a: Any, b: Any) -> bool:
-    nums = (int, float)
-    return (
-        isinstance(a, nums)
-        and isinstance(b, nums)
-        and not isinstance(a, bool)
-        and not isinstance(b, bool)
-        and a == b
-    )
-
-
 # -- checks -----------------------------------------------------------------------------------
-
-
-def _table(value: Any, what: str) -> dict[str, Any]:
-    if not isinstance(value, dict):
-        raise ValueError(f"{what} must be a table")
-    return value
-
-
-def _flatten(table: dict[str, Any], what: str) -> dict[str, Any]:
-    """``{"teacher": {"engagement": x}}`` (TOML dotted keys) -> ``{"teacher.engagement": x}``."""
-    out: dict[str, Any] = {}
-    for k, v in table.items():
-        if isinstance(v, dict):
-            for k2, v2 in v.items():
-                if isinstance(v2, dict):
-                    raise ValueError(f"{what}: {k}.{k2} is a table; expected section.key = value")
-                out[f"{k}.{k2}"] = v2
-        else:
-            out[k] = v
-    return out
-
-
-def _check_key(key: str, what: str) -> None:
-    parts = key.split(".")
-    if len(parts) != 2 or not all(parts):
-        raise ValueError(f"{what}: {key!r} is not section.key (e.g. teacher.engagement)")
-    if parts[0] not in cfg.SECTIONS:
-        raise ValueError(
-            f"{what}: {key!r}: unknown section {parts[0]!r}; expected one of {list(cfg.SECTIONS)}"
-        )
-
-
-def _axes(flat: dict[str, Any], where: str) -> dict[str, list[Any]]:
-    axes: dict[str, list[Any]] = {}
-    for key, values in flat.items():
-        if key == MODEL_AXIS:
-            raise ValueError(f"{where}: axes.model: give the models as sweep.models")
-        _check_key(key, f"{where}: axes")
-        if key == "run.name":
-            raise ValueError(f"{where}: axes.run.name: the sweep names every run itself")
-        if not isinstance(values, list) or not values:
-            raise ValueError(f"{where}: axes.{key}={values!r}: expected a non-empty list of values")
-        for v in values:
-            if not isinstance(v, (str, int, float, bool)):
-                raise ValueError(
-                    f"{where}: axes.{key}: value {v!r} is not a string, number or bool"
-                )
-        for i, v in enumerate(values):
-            twin = next((w for w in values[:i] if _same_in(v, [w])), _NONE)
-            if twin is not _NONE:
-                raise ValueError(
-                    f"{where}: axes.{key} lists a value twice ({twin!r} and {v!r} in "
-                    f"{values}): their cells would be the same runs; keep one"
-                )
-        axes[key] = values
-    return axes
-
-
-_NONE = object()
-
-
-def _exclusions(items: Any, axes: dict[str, list[Any]], where: str) -> list[dict[str, list[Any]]]:
-    if not isinstance(items, list):
-        raise ValueError(f"{where}: exclude must be an array of tables ([[exclude]])")
-    out = []
-    for i, item in enumerate(items):
-        flat = _flatten(_table(item, f"{where}: exclude[{i}]"), f"{where}: exclude[{i}]")
-        if not flat:
-            raise ValueError(f"{where}: exclude[{i}] is empty: it would exclude every cell")
-        ex: dict[str, list[Any]] = {}
-        for key, value in flat.items():
-            if key not in axes:
-                raise ValueError(
-                    f"{where}: exclude[{i}]: {key!r} is not an axis; axes: {list(axes)}"
-                )
-            vs = value if isinstance(value, list) else [value]
-            for v in vs:
-                if not _same_in(v, axes[key]):
-                    raise ValueError(
-                        f"{where}: exclude[{i}]: {key}={v!r} is not a value of the axis {axes[key]}"
-                    )
-            ex[key] = vs
-        out.append(ex)
-    return out
-
-
-def check_size(
-    axes: dict[str, list[Any]],
-    exclude: list[dict[str, list[Any]]],
-    seeds: int,
-    max_runs: int,
-    where: str,
-) -> None:
-    """Refuse a grid of more than ``max_runs`` runs (cells x seeds), counted from the axes and
-    exclusions alone: before any cell is expanded or built, so that a huge grid fails at once."""
-    if not isinstance(max_runs, int) or isinstance(max_runs, bool) or max_runs < 1:
-        raise ValueError(f"--max-runs {max_runs!r}: expected a positive number of runs")
-    upper = math.prod(len(v) for v in axes.values()) * seeds
-    if upper <= max_runs:
-        return
-    cells, exact = grid_size(axes, exclude)
-    runs = cells * seeds
-    if runs <= max_runs:
-        return
-    size = f"{cells:,} cells x {seeds} seed{'s' if seeds != 1 else ''} = {runs:,} runs"
-    size = size if exact else f"up to {size}"
-    raise ValueError(
-        f"{where}: the grid is {size}, more than --max-runs {max_runs:,}; shrink the axes or "
-        f"the seeds, or give --max-runs {runs} to run it all"
-    )
-
-
-#: Exclusions counted exactly (inclusion-exclusion); with more, the size is the full product.
-_EXACT_EXCLUSIONS = 16
-
-
-def grid_size(axes: dict[str, list[Any]], exclude: list[dict[str, list[Any]]]) -> tuple[int, bool]:
-    """The number of cells of the grid without expanding it, and whether it is exact: the
-    product of the axes less the excluded cells (each intersection of exclusions is a sub-grid,
-    so inclusion-exclusion counts them); past ``_EXACT_EXCLUSIONS`` exclusions, the product."""
-    names = list(axes)
-    total = math.prod(len(axes[a]) for a in names)
-    if len(exclude) > _EXACT_EXCLUSIONS:
-        return total, False
-    everything = [frozenset(range(len(axes[a]))) for a in names]
-    subgrids = [
-        [
-            frozenset(i for i, v in enumerate(axes[a]) if a not in ex or _same_in(v, ex[a]))
-            for a in names
-        ]
-        for ex in exclude
-    ]
-
-    def excluded(start: int, grid: list[frozenset]) -> int:
-        count = 0
-        for j in range(start, len(subgrids)):
-            meet = [g & s for g, s in zip(grid, subgrids[j])]
-            if all(meet):
-                size = math.prod(len(m) for m in meet)
-                count += size - excluded(j + 1, meet)
-        return count
-
-    return total - excluded(0, everything), True
-
-
-def _seeds(value: Any, where: str, from_option: bool) -> list[int]:
-    what = "--seeds" if from_option else f"{where}: sweep.seeds"
-    if isinstance(value, int) and not isinstance(value, bool):
-        if value < 1:
-            raise ValueError(f"{what} {value}: expected a positive number of seeds")
-        return list(range(value))
-    if (
-        isinstance(value, list)
-        and value
-        and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
-        and len(set(value)) == len(value)
-    ):
-        return list(value)
-    raise ValueError(
-        f"{what}={value!r}: expected a number of seeds or a list of distinct seeds >= 0"
-    )
 
 
 def _need_section(config: dict[str, Any], section: str, model: str, what: str) -> None:
@@ -508,7 +418,7 @@ def _reference(
             raise ValueError(
                 f"{where}: sweep.reference: {key!r} is not an axis; axes: {list(axes)}"
             )
-    found = [c for c in cells if all(_same_in(c.values[k], [v]) for k, v in wanted.items())]
+    found = [c for c in cells if all(same_in(c.values[k], [v]) for k, v in wanted.items())]
     if len(found) == 1 and len(wanted) == len(axes):
         return found[0].key
     others = [k for k in axes if k not in wanted]

@@ -1,0 +1,49 @@
+"""A model axis value: a config's name or path, optionally followed by overrides of its own
+(``sgxcs:agent.bootstrap_actions=terminal,task.N=1000``), and the folder name and label it
+gives its cells."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+_OVERRIDE_SPLIT = re.compile(r",(?=[A-Za-z_][\w-]*\.[A-Za-z_][\w-]*=)")
+UNSAFE = re.compile(r"[^A-Za-z0-9._=+,-]")
+#: Short names of the paper's bundled configs (``sgxcs reproduce --models xcs sgxcs``).
+ALIASES = {"xcs": "buttons_xcs", "sgxcs": "buttons_sgxcs", "rbxcs": "buttons_rbxcs",
+           "sgxcs_terminal": "buttons_sgxcs_terminal"}  # fmt: skip
+
+
+def split_spec(spec: str) -> tuple[str, list[str]]:
+    """``NAME_OR_PATH[:section.key=value,...]`` -> (name or path, overrides)."""
+    if ":" in spec:
+        head, tail = spec.split(":", 1)
+        if "=" in tail and not Path(spec).exists():
+            return head, [s for s in _OVERRIDE_SPLIT.split(tail) if s]
+    return spec, []
+
+
+def config_name(spec: str) -> tuple[str, list[str]]:
+    """(the config to load: an alias resolved, own overrides) of a model axis value."""
+    name, own = split_spec(str(spec))
+    return ALIASES.get(name, name), own
+
+
+def model_key(stem: str, own: list[str], config: dict[str, Any]) -> str:
+    """The folder name of a model: its config's ``run.name`` (the file's stem unless the file
+    names it), with its own overrides appended (``buttons_sgxcs+agent.x=y``) unless one of them
+    sets ``run.name``; refused when it cannot name a folder."""
+    key = config["run"]["name"]
+    if own and not any(o.strip().startswith("run.name=") for o in own):
+        key = UNSAFE.sub("_", f"{stem}+{','.join(own)}")
+    if not key or key.startswith(".") or "/" in key or "\0" in key:
+        raise ValueError(f"model {key!r}: run.name cannot name a folder")
+    return key
+
+
+def model_text(spec: str) -> str:
+    """A model as a cell's value text (its file's stem, its own overrides after ``+``)."""
+    name, own = config_name(spec)
+    stem = Path(name).stem
+    return f"{stem}+{','.join(own)}" if own else stem
