@@ -24,8 +24,9 @@ def open_session(out: Path, problems: int = PROBLEMS, **options) -> Session:
     return Session(SessionFolder.open(out, config, 0, config), **options)
 
 
-def wait_for(predicate, timeout: float = 20.0, what: str = "the condition"):
-    """Poll ``predicate()`` until it is truthy; its value, or AssertionError after ``timeout``."""
+def wait_for(predicate, timeout: float = 120.0, what: str = "the condition"):
+    """Poll ``predicate()`` until it is truthy; its value, or AssertionError after ``timeout``
+    (generous: a first step may compile the XCS routines on a busy machine)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         value = predicate()

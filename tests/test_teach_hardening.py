@@ -195,7 +195,7 @@ def test_an_interrupt_mid_replay_leaves_the_session_folder_byte_for_byte(copy, m
         if trial.problem == 5 and not landed:
             landed.append(trial.problem)
             os.kill(os.getpid(), signal.SIGTERM)
-            wait_for(lambda: self._ended, timeout=60, what="the interrupt")
+            wait_for(lambda: self.exchange.ended, timeout=60, what="the interrupt")
 
     monkeypatch.setattr(Session, "_record_trial", record_and_interrupt)
     before = _hashes(copy)

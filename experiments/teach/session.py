@@ -5,8 +5,8 @@ The agent runs in its own thread through the runner's own pieces (``experiments.
 person. At every learning step the teacher is asked for a signal: the session shows the state
 and waits for the person (up to ``delay`` seconds, or until a signal when
 ``advance_on_signal``), then goes on with the signal or without one. Messages from the page
-(:meth:`Session.message`) are checked and either change the session or are refused with a
-:class:`MessageError` that changes nothing.
+(:meth:`Session.message`) follow the session's message protocol (``experiments.teach.messages``):
+checked, then applied or refused with a :class:`MessageError` that changes nothing.
 
 A reopened session replays its recorded signals through the same code (the run is
 deterministic for a config, a seed and the signals), checks that the replay gives the recorded
@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import collections
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable
@@ -30,39 +29,20 @@ import gymnasium as gym
 
 from envs.recording import SignalRecord
 from envs.signals import NOD, SHAKE, Signal
-from envs.teacher import BaseTeacher
 from experiments.run.build import Run, build, make_env
 from experiments.run.loop import iterate
 from experiments.run.metrics import convergence_problem
 from experiments.run.trials import Trial
 from experiments.teach.folder import SIGNALS, TRIALS, SessionFolder, replay_config, trial_line
+from experiments.teach.messages import Exchange, MessageError, SessionEnded, check_delay
+from experiments.teach.teacher import PersonTeacher, ReplayError
 from experiments.teach.view import action_text, contingency_table, social_rules
 from sgxcs.xcs import warm_up
 
 log = logging.getLogger("sgxcs.teach")
 
-MIN_DELAY, MAX_DELAY = 0.2, 600.0
 RECENT_PROBLEMS = 60
 RECENT_SIGNALS = 12
-MESSAGE_TYPES = ("signal", "point", "pause", "resume", "end", "settings")
-SIGNAL_KINDS = (NOD, SHAKE, "none")
-
-
-class MessageError(ValueError):
-    """A message from the page that is refused (and changes nothing); ``status`` is its HTTP
-    status."""
-
-    def __init__(self, status: int, text: str) -> None:
-        super().__init__(text)
-        self.status = status
-
-
-class SessionEnded(Exception):
-    """Raised inside the agent's loop when the person ends the session."""
-
-
-class ReplayError(ValueError):
-    """A reopened session's replay does not give its recording (the folder stays as it was)."""
 
 
 def check_session(config: dict[str, Any], seed: int) -> int:
@@ -100,43 +80,6 @@ def live_config(config: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-class _PersonTeacher(BaseTeacher):
-    """The teacher of a session: the recorded signals first (a reopened session), then the
-    person."""
-
-    def __init__(self, session: Session, recorded: list[SignalRecord]) -> None:
-        super().__init__()
-        self.session = session
-        self.recorded = recorded
-        self.calls = 0
-
-    @property
-    def replaying(self) -> bool:
-        return self.calls < len(self.recorded)
-
-    def signal(self, task_state: Any, *, contingency_knows: bool = False) -> Signal | None:
-        state = tuple(int(v) for v in task_state)
-        k = self.calls
-        if k < len(self.recorded):
-            r = self.recorded[k]
-            if r.state != state:
-                raise ReplayError(
-                    f"{self.session.folder.path}: call {k} of the recorded session saw the task "
-                    f"state {r.state}, the replay {state}: the session no longer replays (did "
-                    "the code change?)"
-                )
-            self.calls += 1
-            sig = r.signal
-            self.session._pending = r
-        else:
-            self.session._go_live(k)
-            self.calls += 1
-            sig = self.session._ask(k, state)
-        if sig is not None:
-            self.signals_given += 1
-        return sig
-
-
 class _Watched(gym.Wrapper):
     """Tells the session of every reset and step of the env (what the robot just did)."""
 
@@ -160,7 +103,7 @@ class Session:
     """One teaching session over its folder; ``start()`` runs the agent in a thread.
 
     Thread safety: the agent, the env and the folder are touched only by the session's thread;
-    the page's messages and the snapshot go through ``self._cond``.
+    the page's messages and the snapshot go through ``self.exchange`` and its lock.
     """
 
     def __init__(
@@ -175,17 +118,12 @@ class Session:
         self.config = folder.config
         self.seed = folder.seed
         self.n_buttons = check_session(self.config, self.seed)
-        self.clock = clock
-        self._cond = threading.Condition()
-        self._listeners: list[Callable[[], None]] = []
-        self._version = 0
-        self.delay = check_delay(delay)
-        self.advance_on_signal = bool(advance_on_signal)
+        self.exchange = Exchange(self.n_buttons, delay=delay,
+                                 advance_on_signal=advance_on_signal, clock=clock)  # fmt: skip
+        self._cond = self.exchange.cond  # what the agent's thread publishes goes under it too
         self.status = "starting"  # starting, replaying, waiting, paused, ended, error
         self.reason = ""
         self.replay_failed = False  # the recording was not this session's (ReplayError)
-        self._ended = False
-        self._paused = False
         self._thread: threading.Thread | None = None
         # what the agent's thread publishes (read under the lock)
         self._board: dict[str, Any] = {}
@@ -194,13 +132,9 @@ class Session:
         self._recent_problems: collections.deque = collections.deque(maxlen=RECENT_PROBLEMS)
         self._recent_signals: collections.deque = collections.deque(maxlen=RECENT_SIGNALS)
         self._counts = {"asked": 0, "nod": 0, "shake": 0, "none": 0}
-        # the step being taught (under the lock)
-        self._wait: dict[str, Any] | None = None
-        self._pointing: dict[int, int] = {}  # problem -> pointed button (0-based)
         # the agent's thread only
         self.run: Run | None = None
-        self.teacher: _PersonTeacher | None = None
-        self._pending: SignalRecord | None = None
+        self.teacher: PersonTeacher | None = None
         self._problem = -1
         self._step = 0
         self._last: dict[str, Any] | None = None
@@ -212,32 +146,35 @@ class Session:
 
     def add_listener(self, fn: Callable[[], None]) -> None:
         """``fn()`` is called (from any thread) after every change of the snapshot."""
-        self._listeners.append(fn)
+        self.exchange.add_listener(fn)
 
     @property
     def version(self) -> int:
-        return self._version
+        return self.exchange.version
+
+    @property
+    def delay(self) -> float:
+        return self.exchange.delay
+
+    @property
+    def advance_on_signal(self) -> bool:
+        return self.exchange.advance_on_signal
 
     def snapshot(self) -> dict[str, Any]:
         """Everything the page shows, as JSON-ready data."""
+        ex = self.exchange
         with self._cond:
-            wait = None
-            if self._wait is not None:
-                w = self._wait
-                wait = {k: w[k] for k in ("call", "problem", "step", "state", "head")}
-                wait["pointing"] = self._pointing.get(w["problem"])
-                wait["left_s"] = None if self._paused else round(self._left(w), 2)
             return {
-                "version": self._version,
-                "status": "paused" if self._paused and not self._ended else self.status,
+                "version": ex.version,
+                "status": "paused" if ex.paused and not ex.ended else self.status,
                 "reason": self.reason,
                 "config": self.config["run"]["name"],
                 "seed": self.seed,
                 "folder": str(self.folder.path),
                 "n_buttons": self.n_buttons,
-                "settings": {"delay": self.delay, "advance_on_signal": self.advance_on_signal},
+                "settings": ex.settings(),
                 "board": self._board,
-                "wait": wait,
+                "wait": ex.wait_view(),
                 "progress": self._progress,
                 "recent_problems": list(self._recent_problems),
                 "signals": {
@@ -249,115 +186,9 @@ class Session:
             }
 
     def message(self, msg: Any) -> dict[str, Any]:
-        """Apply one message of the page, or raise :class:`MessageError` changing nothing."""
-        if not isinstance(msg, dict):
-            raise MessageError(400, f"a message must be a JSON object; got {type(msg).__name__}")
-        kind = msg.get("type")
-        if kind not in MESSAGE_TYPES:
-            raise MessageError(
-                400, f"unknown message type {kind!r}; expected one of {list(MESSAGE_TYPES)}"
-            )
-        with self._cond:
-            if self._ended:
-                raise MessageError(409, "the session has ended")
-            result = getattr(self, f"_msg_{kind}")(msg)
-            self._changed()
-        return result
-
-    def _msg_signal(self, msg: dict[str, Any]) -> dict[str, Any]:
-        head = msg.get("signal")
-        if head not in SIGNAL_KINDS:
-            raise MessageError(
-                400, f"unknown signal {head!r}; expected one of {list(SIGNAL_KINDS)}"
-            )
-        w = self._waiting_step(msg)
-        if w["head"] is not None:
-            raise MessageError(409, f"step {w['step']} already has its signal ({w['head']})")
-        if head != "none" and w["problem"] not in self._pointing:
-            raise MessageError(
-                409, f"point at a button first (click it or press 1..{self.n_buttons}): a "
-                "signal is a head movement and a pointing",
-            )  # fmt: skip
-        w["head"] = head
-        w["time"] = self.clock()
-        return {"ok": True, "call": w["call"]}
-
-    def _msg_point(self, msg: dict[str, Any]) -> dict[str, Any]:
-        button = msg.get("button")
-        if isinstance(button, bool) or not isinstance(button, int):
-            raise MessageError(400, f"button {button!r} is not a button number; expected an "
-                               f"integer in 1..{self.n_buttons}")  # fmt: skip
-        if not 1 <= button <= self.n_buttons:
-            raise MessageError(
-                400, f"button {button} is out of range; expected 1..{self.n_buttons}"
-            )
-        w = self._waiting_step(msg)
-        self._pointing[w["problem"]] = button - 1
-        return {"ok": True, "pointing": button}
-
-    def _msg_pause(self, msg: dict[str, Any]) -> dict[str, Any]:
-        if not self._paused:
-            self._paused = True
-            if self._wait is not None:
-                self._wait["active_s"] += self.clock() - self._wait["since"]
-        return {"ok": True}
-
-    def _msg_resume(self, msg: dict[str, Any]) -> dict[str, Any]:
-        if self._paused:
-            self._paused = False
-            if self._wait is not None:
-                self._wait["since"] = self.clock()
-        return {"ok": True}
-
-    def _msg_end(self, msg: dict[str, Any]) -> dict[str, Any]:
-        self._ended = True
-        return {"ok": True}
-
-    def _msg_settings(self, msg: dict[str, Any]) -> dict[str, Any]:
-        unknown = sorted(set(msg) - {"type", "delay", "advance_on_signal"})
-        if unknown:
-            raise MessageError(400, f"unknown settings {unknown}; expected delay, "
-                               "advance_on_signal")  # fmt: skip
-        delay, advance = self.delay, self.advance_on_signal
-        if "delay" in msg:
-            try:
-                delay = check_delay(msg["delay"])
-            except ValueError as e:
-                raise MessageError(400, str(e)) from None
-        if "advance_on_signal" in msg:
-            if not isinstance(msg["advance_on_signal"], bool):
-                raise MessageError(400, f"advance_on_signal={msg['advance_on_signal']!r}; "
-                                   "expected true or false")  # fmt: skip
-            advance = msg["advance_on_signal"]
-        self.delay, self.advance_on_signal = delay, advance
-        return {"ok": True, "settings": {"delay": delay, "advance_on_signal": advance}}
-
-    def _waiting_step(self, msg: dict[str, Any]) -> dict[str, Any]:
-        """The step the robot waits at, which must be the one the message was meant for."""
-        if self._paused:
-            raise MessageError(409, "the session is paused; resume first")
-        w = self._wait
-        if w is None:
-            raise MessageError(409, "the robot is not waiting for a signal now")
-        call = msg.get("call")
-        if isinstance(call, bool) or not isinstance(call, int):
-            raise MessageError(400, f"call {call!r}: expected the number of the step shown "
-                               "(the state's 'call')")  # fmt: skip
-        if call != w["call"]:
-            raise MessageError(409, f"the robot has moved on (step {w['call']}, not {call}); "
-                               "look again")  # fmt: skip
-        return w
-
-    def _left(self, w: dict[str, Any]) -> float:
-        active = w["active_s"] + (0.0 if self._paused else self.clock() - w["since"])
-        return max(self.delay - active, 0.0)
-
-    def _changed(self) -> None:
-        """Under the lock: a new snapshot version; wake the agent and the listeners."""
-        self._version += 1
-        self._cond.notify_all()
-        for fn in self._listeners:
-            fn()
+        """Apply one message of the page (``Exchange.message``), or raise
+        :class:`MessageError` changing nothing."""
+        return self.exchange.message(msg)
 
     # -- running --------------------------------------------------------------------------------
 
@@ -367,9 +198,7 @@ class Session:
 
     def end(self) -> None:
         """End the session (from any thread)."""
-        with self._cond:
-            self._ended = True
-            self._changed()
+        self.exchange.end()
 
     def join(self, timeout: float | None = None) -> bool:
         """Wait for the agent's thread; True when it has finished."""
@@ -404,7 +233,7 @@ class Session:
         folder = self.folder
         run = build(live_config(self.config), self.seed)
         warm_up()
-        self.teacher = _PersonTeacher(self, folder.records)
+        self.teacher = PersonTeacher(folder.records, folder.path, self._go_live, self._ask)
         run.teacher = self.teacher
         run.env = _Watched(run.env, self)
         self.run = run
@@ -414,7 +243,7 @@ class Session:
             log.info("replaying %d recorded signals", len(folder.records))
         else:
             self._go_live(0)
-        for i, trial in enumerate(iterate(run)):
+        for i, trial in enumerate(iterate(self.config, self.seed, run)):
             line = trial_line(trial)
             if i < len(recorded):
                 if line != recorded[i]:
@@ -434,7 +263,7 @@ class Session:
             if not self.teacher.replaying and i + 1 >= len(recorded):
                 self._go_live(self.teacher.calls)
                 folder.save(run, self._progress)
-            if self._ended:
+            if self.exchange.ended:
                 raise SessionEnded
 
     def _go_live(self, call: int) -> None:
@@ -462,60 +291,33 @@ class Session:
             except Exception:  # the per-problem save already holds the last good state
                 log.exception("could not save at the end")
         with self._cond:
-            self.status, self.reason, self._wait = status, reason, None
-            self._ended = True
-            self._changed()
+            self.status, self.reason = status, reason
+            self.exchange.close()
         log.info("session %s: %s (%s)", status, reason, self._summary_line())
         self.folder.close()
 
     def _set_status(self, status: str, reason: str = "") -> None:
         with self._cond:
             self.status, self.reason = status, reason
-            self._changed()
+            self.exchange.changed()
 
     # -- the agent's thread: the teacher's wait -------------------------------------------------
 
-    def _ask(self, call: int, state: tuple[int, int, int]) -> Signal | None:
-        """Show ``state`` and wait for the person's signal (the live teacher's answer)."""
+    def _ask(self, call: int, state: tuple[int, ...]) -> SignalRecord:
+        """Show ``state`` and wait for the person's signal (the live teacher's answer): its
+        record, the action still unknown (-1)."""
         self._publish_models()
         self._show_board()
-        with self._cond:
+
+        def opened() -> None:  # under the lock, as the step opens
             if self.status != "waiting":
                 self.status, self.reason = "waiting", ""
-            now = self.clock()
-            w = {
-                "call": call,
-                "problem": self._problem,
-                "step": self._step,
-                "state": list(state),
-                "head": None,
-                "shown": now,
-                "since": now,
-                "active_s": 0.0,
-                "time": None,
-            }
-            self._wait = w
-            self._changed()
-            while True:
-                if self._ended:
-                    raise SessionEnded
-                if self._paused:
-                    self._cond.wait()
-                    continue
-                left = self._left(w)
-                if w["head"] == "none" or (w["head"] is not None and self.advance_on_signal):
-                    break
-                if left <= 0:
-                    break
-                self._cond.wait(timeout=min(left, 1.0))
-            head = w["head"]
-            pointing = self._pointing.get(w["problem"])
-            self._wait = None
-            end = w["time"] if w["time"] is not None else self.clock()
+
+        head, pointing, end, shown = self.exchange.await_signal(
+            call, self._problem, self._step, state, opened
+        )
         sig = Signal(head, pointing) if head in (NOD, SHAKE) else None
-        self._pending = SignalRecord(call, w["problem"], w["step"], end, end - w["shown"], state,
-                                     sig, -1)  # fmt: skip
-        return sig
+        return SignalRecord(call, self._problem, self._step, end, end - shown, state, sig, -1)
 
     # -- the agent's thread: the env's events ---------------------------------------------------
 
@@ -543,11 +345,10 @@ class Session:
         }
         with self._cond:
             self._board = board
-            self._changed()
+            self.exchange.changed()
 
     def _before_step(self, action: int) -> None:
-        r = self._pending
-        self._pending = None
+        r = self.teacher.take()
         if r is None:
             return
         if r.action not in (-1, action):
@@ -626,7 +427,7 @@ class Session:
             self._progress = progress
             self._recent_problems.appendleft(row)
             if not self._replay_quiet():
-                self._changed()
+                self.exchange.changed()
         if not self._replay_quiet():
             self._publish_models()
 
@@ -651,21 +452,13 @@ class Session:
         }
 
 
-def check_delay(value: Any) -> float:
-    """``value`` as the seconds the robot waits at a step; ValueError naming it otherwise."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
-        raise ValueError(f"delay={value!r}: expected seconds in {MIN_DELAY}..{MAX_DELAY}")
-    if not MIN_DELAY <= float(value) <= MAX_DELAY:
-        raise ValueError(f"delay={value!r}: expected seconds in {MIN_DELAY}..{MAX_DELAY}")
-    return float(value)
-
-
 __all__ = [
     "MessageError",
     "ReplayError",
     "Session",
     "SessionEnded",
     "SessionFolder",
+    "check_delay",
     "check_session",
     "replay_config",
 ]
