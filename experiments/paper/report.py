@@ -121,7 +121,20 @@ def write_report(
         f"{ms[m.key]['converged']}/{ms[m.key]['runs']}" for m in models) + " |")  # fmt: skip
     out += ["", f"![Figure 2: problems to convergence]({FIG2})", ""]
 
-    out += ["## Pairwise tests (two-sided Mann-Whitney U, A12)", ""]
+    ref_tests = summary.get("tests_vs_reference") or {}  # absent from older summaries
+    if ref_tests:
+        ref = next(iter(ref_tests.values()))["reference"]
+        out += [f"## Tests against the reference, {ms[ref]['label']} (Mann-Whitney U, A12, "
+                "Holm-corrected)", "", "| model | A12 vs ref. | p (Holm) | mark |",
+                "|---|---|---|---|"]  # fmt: skip
+        for key, t in ref_tests.items():
+            if key != ref:
+                a12 = "—" if t.get("a12") is None else f"{t['a12']:.3f} ({t['a12_magnitude']})"
+                out.append(f"| {ms[key]['label']} | {a12} | {_p(t.get('p_holm'))} | "
+                           f"{t.get('mark') or '—'} |")  # fmt: skip
+        out.append("")
+    out += ["## Pairwise tests (this page's addition: every pair, uncorrected p; Figure 2's "
+            "marks; two-sided Mann-Whitney U, A12)", ""]
     out += ["| a | b | U | p | mark | A12(a, b) | effect | note |", "|---" * 8 + "|"]
     for t in summary["tests"]:
         note = ""
