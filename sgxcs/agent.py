@@ -11,7 +11,7 @@ One step of a learning problem is ``step`` (lines 1-13) then ``feedback`` (lines
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,7 +22,11 @@ from .protocols import Contingency, Model, Prediction, check_model
 
 SOCIAL_MODES = ("reward", "qvalue")
 BOOTSTRAP_PREDICTIONS = ("confident", "system")
-BOOTSTRAP_ACTIONS = ("all", "nonnull", "terminal")
+#: The readings of line 11, by name: which actions of the state are bootstrapped. A reading is a
+#: function (agent, social state, prediction, values, supported actions) -> the actions' mask;
+#: a new one is one function and one entry here (or ``BOOTSTRAP_ACTIONS[name] = f`` from its
+#: own module), then ``agent.bootstrap_actions = name`` in a config. Filled at the module's end.
+BOOTSTRAP_ACTIONS: dict[str, Callable[..., np.ndarray]] = {}
 BOOTSTRAP_GATES = ("none", "reliable")
 
 
@@ -203,11 +207,7 @@ class SociallyGuidedAgent:
         """The actions to bootstrap: supported ones, filtered by the reading in force."""
         c = self.config
         mask = np.array(pred.support, dtype=bool)
-        if c.bootstrap_actions == "nonnull":
-            mask &= np.abs(values) >= c.bootstrap_threshold
-        elif c.bootstrap_actions == "terminal":
-            key = np.asarray(s_state).tobytes()
-            mask &= np.array([(key, a) in self._terminal for a in range(self.n_actions)])
+        mask = BOOTSTRAP_ACTIONS[c.bootstrap_actions](self, s_state, pred, values, mask)
         if c.bootstrap_gate == "reliable":
             if pred.experience is None or pred.error is None:
                 raise ValueError(
@@ -256,3 +256,28 @@ class SociallyGuidedAgent:
             self._s_state, self._action, reward + self.config.gamma * value,
             experience=True, ga=True,
         )  # fmt: skip
+
+
+def _all(
+    agent: SociallyGuidedAgent, s_state: Any, pred: Prediction, values: np.ndarray, mask: np.ndarray
+) -> np.ndarray:
+    """The reading "all": every supported action (the paper's literal reading)."""
+    return mask
+
+
+def _nonnull(
+    agent: SociallyGuidedAgent, s_state: Any, pred: Prediction, values: np.ndarray, mask: np.ndarray
+) -> np.ndarray:
+    """The reading "nonnull": the actions whose social value is at least ``bootstrap_threshold``."""
+    return mask & (np.abs(values) >= agent.config.bootstrap_threshold)
+
+
+def _terminal(
+    agent: SociallyGuidedAgent, s_state: Any, pred: Prediction, values: np.ndarray, mask: np.ndarray
+) -> np.ndarray:
+    """The reading "terminal": the actions that have ended a problem from this signal."""
+    key = np.asarray(s_state).tobytes()
+    return mask & np.array([(key, a) in agent._terminal for a in range(agent.n_actions)])
+
+
+BOOTSTRAP_ACTIONS.update(all=_all, nonnull=_nonnull, terminal=_terminal)

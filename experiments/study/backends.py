@@ -169,3 +169,23 @@ class LocalBackend:
                     w.proc.kill()
                     w.proc.join()
             reap()  # the temporary folders of runs whose worker was killed or died
+
+
+class InProcessBackend:
+    """Every run in this process, one after the other: no worker to spawn, so what this process
+    registered (a reading of line 11, a model) is what the runs use; for a notebook, a test or
+    a debugger. A run that raises is a failed run, as in a worker."""
+
+    name = "in-process"
+    jobs = 1
+
+    def __init__(self, work: Callable[..., dict[str, Any]] = compute_safe) -> None:
+        self.work = work
+
+    def describe(self) -> dict[str, Any]:
+        return {"backend": self.name, "jobs": 1, "retries": 0}
+
+    def run(self, tasks: Sequence[Task], done: Done) -> None:
+        with _interrupt_says_so():
+            for task in tasks:
+                done(task, {**self.work(task.config, task.seed), "attempts": 1})
