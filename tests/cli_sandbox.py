@@ -85,7 +85,7 @@ class Sandbox:
 
     def close(self) -> None:
         self.proc.stdin.close()
-        self.proc.wait(timeout=30)
+        self.proc.wait(timeout=300)
 
 
 def _serve() -> None:

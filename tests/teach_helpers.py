@@ -53,7 +53,7 @@ def right_signal(snap: dict) -> tuple[str, int]:
     return ("nod" if board["gaze"] == board["target"] else "shake"), board["target"] + 1
 
 
-def teach(session: Session, timeout: float = 60.0) -> list[tuple[int, str, int]]:
+def teach(session: Session, timeout: float = 300.0) -> list[tuple[int, str, int]]:
     """Teach ``session`` rightly until it ends; the (call, head, 0-based pointing) given."""
     given = []
     end = time.monotonic() + timeout

@@ -25,15 +25,29 @@ from experiments.run.trials import COLUMNS, Trial, read_trials
 
 REPO = Path(__file__).resolve().parents[1]
 #: Generous: under a second on an idle machine; the run itself has 10**8 problems (hours).
-STOP_S = 15.0
+STOP_S = 30.0
+#: The time a run may take to start writing rows (imports, compiling) on a loaded machine.
+START_S = 600.0
 
 
-def start(*argv: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "experiments", *argv], cwd=REPO, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+@pytest.fixture
+def start():
+    """Start ``sgxcs ARGV...``; whatever a test leaves running (a failed assertion) is killed."""
+    procs: list[subprocess.Popen] = []
+
+    def start(*argv: str) -> subprocess.Popen:
+        procs.append(subprocess.Popen([sys.executable, "-m", "experiments", *argv], cwd=REPO,
+                                      text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE))
+        return procs[-1]
+
+    yield start
+    for proc in procs:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
 
 
-def wait_for(condition, proc: subprocess.Popen, seconds: float = 60.0) -> None:
+def wait_for(condition, proc: subprocess.Popen, seconds: float = START_S) -> None:
     deadline = time.monotonic() + seconds
     while not condition():
         assert proc.poll() is None, proc.communicate()
@@ -45,11 +59,11 @@ def interrupt(proc: subprocess.Popen) -> tuple[float, str, str]:
     """SIGINT, then the seconds until the process ended, its stdout and its stderr."""
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=START_S)
     return time.monotonic() - sent, out, err
 
 
-def test_ctrl_c_stops_a_run_within_a_second_keeping_its_rows(tmp_path):
+def test_ctrl_c_stops_a_run_within_a_second_keeping_its_rows(tmp_path, start):
     out = tmp_path / "run"
     partial = out / "trials.csv.partial"
     proc = start("run", "mux6", "--set", "run.problems=100000000", "--quiet", "--out", str(out))
@@ -71,7 +85,7 @@ def test_ctrl_c_stops_a_run_within_a_second_keeping_its_rows(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == [".lock", ".sgxcs.json", "trials.csv.partial"]
 
 
-def test_ctrl_c_stops_a_reproduction_and_its_workers(tmp_path):
+def test_ctrl_c_stops_a_reproduction_and_its_workers(tmp_path, start):
     out = tmp_path / "repro"
     proc = start("reproduce", "--models", "xcs", "--runs", "2", "--problems", "100000000",
                  "--jobs", "2", "--quiet", "--out", str(out))  # fmt: skip

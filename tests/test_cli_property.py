@@ -27,7 +27,7 @@ from sgxcs.xcs import XCS
 HERE = Path(__file__).resolve().parent
 EXAMPLES = int(os.environ.get("SGXCS_PROPERTY_EXAMPLES", "40"))
 SEARCH = "SGXCS_PROPERTY_EXAMPLES" in os.environ
-TIMEOUT_S = 30.0  # per command line; a legitimate example takes well under a second
+TIMEOUT_S = 300.0  # a hang; a legitimate example takes well under a second on an idle machine
 FINAL = ("trials.csv", "summary.json", "task_model.json", "social_model.json", "contingency.json")
 CONFIGS = sorted(p.stem for p in cfg.CONFIG_DIR.glob("*.toml"))
 

@@ -31,7 +31,7 @@ from experiments.run import folder as runfolder
 
 EXAMPLES = int(os.environ.get("SGXCS_PROPERTY_EXAMPLES", "12"))
 SEARCH = "SGXCS_PROPERTY_EXAMPLES" in os.environ
-TIMEOUT_S = 60.0  # per command line; a legitimate example takes a few seconds at most
+TIMEOUT_S = 300.0  # a hang; a legitimate example takes a few seconds on an idle machine
 KINDS = ("run", "study", "reproduction", "teaching session")
 #: Names that only a command that succeeded may leave under --out.
 FINAL = ("trials.csv", "summary.json", "report.md", "sweep.json", "reproduction.json",

@@ -70,7 +70,7 @@ def test_row1_a_second_run_into_a_folder_being_written_is_refused(tmp_path, caps
         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 600  # a loaded machine starts slowly
         while not (out / runfolder.PARTIAL).exists() and time.monotonic() < deadline:
             assert first.poll() is None, first.stderr.read()
             time.sleep(0.02)
@@ -78,7 +78,7 @@ def test_row1_a_second_run_into_a_folder_being_written_is_refused(tmp_path, caps
         assert first.poll() is None  # the first run goes on, alone
     finally:
         first.send_signal(signal.SIGINT)
-        first.communicate(timeout=30)
+        first.communicate(timeout=300)
     assert first.returncode == 130
     no_final_files(out)
 

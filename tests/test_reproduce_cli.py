@@ -45,7 +45,7 @@ def leftovers(root: Path) -> list[Path]:
 def reference(tmp_path_factory) -> Path:
     """An uninterrupted reproduction."""
     out = tmp_path_factory.mktemp("reference")
-    subprocess.run(command(out), cwd=REPO, check=True, capture_output=True, timeout=120)
+    subprocess.run(command(out), cwd=REPO, check=True, capture_output=True, timeout=900)
     return out
 
 
@@ -125,12 +125,12 @@ def test_killed_and_restarted_finishes_only_the_missing_runs(reference, tmp_path
     proc = subprocess.Popen(command(out), cwd=REPO, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)  # fmt: skip
     try:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 600
         while not finished_runs(out) and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.01)
         os.kill(proc.pid, signal.SIGKILL)
     finally:
-        proc.wait(timeout=30)
+        proc.wait(timeout=300)
     done = finished_runs(out)
     assert 1 <= len(done) < N_RUNS, "the kill came too late or too early to test resumption"
     # the workers died with their parent: nothing grows any more
@@ -161,7 +161,7 @@ def test_killed_and_restarted_finishes_only_the_missing_runs(reference, tmp_path
     ) == len(done)
     (out / ".report.md.12345.tmp").write_text("stale")  # as a killed writer may leave
 
-    subprocess.run(command(out), cwd=REPO, check=True, capture_output=True, timeout=120)
+    subprocess.run(command(out), cwd=REPO, check=True, capture_output=True, timeout=900)
 
     for trials, stamp in kept.items():
         assert (trials.stat().st_ino, trials.stat().st_mtime_ns) == stamp, trials

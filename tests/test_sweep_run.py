@@ -82,7 +82,7 @@ def reference(tmp_path_factory) -> Path:
     tmp = tmp_path_factory.mktemp("sweep")
     out = tmp / "out"
     subprocess.run(
-        command(write_spec(tmp), out), cwd=REPO, check=True, capture_output=True, timeout=300
+        command(write_spec(tmp), out), cwd=REPO, check=True, capture_output=True, timeout=900
     )
     return out
 
@@ -210,12 +210,12 @@ def test_killed_and_restarted_finishes_only_the_missing_runs(reference, tmp_path
     cmd = command(write_spec(tmp_path), out)
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 240
+        deadline = time.monotonic() + 600
         while not finished(out) and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.01)
         os.kill(proc.pid, signal.SIGKILL)
     finally:
-        proc.wait(timeout=30)
+        proc.wait(timeout=900)
     done = finished(out)
     assert 1 <= len(done) < N_RUNS, "the kill came too late or too early to test resumption"
     time.sleep(0.5)  # the workers died with the driver: nothing grows any more
@@ -226,7 +226,7 @@ def test_killed_and_restarted_finishes_only_the_missing_runs(reference, tmp_path
         assert len(p.read_text().splitlines()) == 401  # never half-written
     kept = {p: (p.stat().st_ino, p.stat().st_mtime_ns) for s in done for p in s.parent.iterdir()}
 
-    subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, timeout=300)
+    subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, timeout=900)
 
     for p, stamp in kept.items():  # nothing that had finished was redone or rewritten
         assert (p.stat().st_ino, p.stat().st_mtime_ns) == stamp, p

@@ -47,7 +47,7 @@ def _data(d) -> dict:
     return d.execute_script("return Object.assign({}, document.body.dataset)")
 
 
-def _until(d, predicate, what: str, timeout: float = 15.0):
+def _until(d, predicate, what: str, timeout: float = 120.0):
     def shown(d):
         data = _data(d)
         return data if predicate(data) else False
@@ -100,7 +100,7 @@ def test_a_person_teaches_through_clicks_and_keys(driver, tmp_path):
                 expected.append((call, head, target - 1))
             steps += 1
             _until(driver, lambda x, c=str(call): x.get("call") != c, "the robot moving on")
-        assert session.join(10) and session.status == "ended", session.reason
+        assert session.join(120) and session.status == "ended", session.reason
 
         # the agent received each signal, in order, with the state the person saw
         records = read_signal_log(tmp_path / "s")
@@ -121,7 +121,7 @@ def test_a_person_teaches_through_clicks_and_keys(driver, tmp_path):
         assert len(bars) == PROBLEMS
     finally:
         session.end()
-        session.join(10)
+        session.join(120)
         server.stop()
 
     # the folder replays to the same trials

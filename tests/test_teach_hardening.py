@@ -59,7 +59,7 @@ def recorded(tmp_path_factory):
     session = open_session(out)
     session.start()
     teach(session)
-    assert session.join(10) and session.status == "ended", session.reason
+    assert session.join(120) and session.status == "ended", session.reason
     (out / "teach.log").write_text("an earlier session's log\n")
     return out
 
@@ -352,7 +352,7 @@ def served(tmp_path):
     wait_for(lambda: waiting(session), what="the first step")
     yield session, client, server
     session.end()
-    session.join(10)
+    session.join(120)
     server.stop()
 
 

@@ -26,7 +26,7 @@ def taught(tmp_path_factory):
     session = open_session(out)
     session.start()
     given = teach(session)
-    assert session.join(10)
+    assert session.join(120)
     return out, session, given
 
 

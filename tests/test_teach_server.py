@@ -33,7 +33,7 @@ def served(tmp_path):
     wait_for(lambda: waiting(session), what="the first step")
     yield session, client
     session.end()
-    session.join(10)
+    session.join(120)
     server.stop()
 
 
@@ -46,7 +46,7 @@ def _unchanged(client: Client, before: dict) -> None:
 
 def test_the_page_is_served_with_the_token_and_strict_headers(served):
     _, client = served
-    conn = http.client.HTTPConnection(client.host, client.port, timeout=10)
+    conn = http.client.HTTPConnection(client.host, client.port, timeout=60)
     conn.request("GET", client.base)
     r = conn.getresponse()
     page = r.read().decode()
@@ -160,7 +160,7 @@ def _start(out: Path) -> tuple[subprocess.Popen, Client]:
     return proc, Client(m.group(0))
 
 
-def _until(client: Client, predicate, timeout: float = 30.0) -> dict:
+def _until(client: Client, predicate, timeout: float = 120.0) -> dict:
     """The first state (long-polled) for which ``predicate`` holds."""
     version, end = -1, time.monotonic() + timeout
     while time.monotonic() < end:
@@ -200,7 +200,7 @@ def test_a_killed_server_resumes_the_session_from_its_folder(tmp_path):
         before = client.state()
     finally:
         proc.send_signal(signal.SIGKILL)
-        proc.wait(10)
+        proc.wait(120)
     done = before["progress"]["problems"]
     asked = before["signals"]["asked"]
     proc, client = _start(out)
@@ -211,7 +211,7 @@ def test_a_killed_server_resumes_the_session_from_its_folder(tmp_path):
         assert resumed["board"]["buttons"] == before["board"]["buttons"]
         _teach_over_http(client, 30)
         printed = proc.stdout.read()  # the session's outcome for a person, then its folder
-        assert proc.wait(20) == 0
+        assert proc.wait(120) == 0
         assert "Session ended" in printed and f"replay: sgxcs run {out / 'replay.toml'}" in printed
         assert printed.rstrip().endswith(f"results: {out}")
     finally:

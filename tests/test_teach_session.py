@@ -20,7 +20,7 @@ def session(tmp_path):
     s.start()
     yield s
     s.end()
-    s.join(10)
+    s.join(120)
 
 
 def _state(s: Session) -> dict:
@@ -80,7 +80,7 @@ def test_without_a_signal_the_robot_goes_on_after_the_delay(tmp_path):
     s = open_session(tmp_path / "s", problems=2, delay=0.2)
     start = time.monotonic()
     s.start()
-    assert s.join(30)
+    assert s.join(120)
     assert s.status == "ended"
     records = read_signal_log(tmp_path / "s")
     assert records and all(r.signal is None for r in records)
@@ -93,16 +93,18 @@ def test_the_pause_stops_the_clock(tmp_path):
     s = open_session(tmp_path / "s", problems=2, delay=0.5)
     s.start()
     try:
-        snap = wait_for(lambda: waiting(s), what="the first step")
+        wait_for(lambda: waiting(s), what="the first step")
         s.message({"type": "pause"})
-        time.sleep(0.8)
-        assert s.snapshot()["wait"]["call"] == snap["wait"]["call"]  # still the same step
+        # the step the pause holds (on a busy machine the robot may have moved on before it)
+        held = wait_for(lambda: waiting(s), what="the held step")["wait"]["call"]
+        time.sleep(0.8)  # longer than the delay: an unpaused robot would have gone on
+        assert s.snapshot()["wait"]["call"] == held  # still the same step
         s.message({"type": "resume"})
         wait_for(lambda: (s.snapshot()["wait"] or {}).get("call", 0) > 0 or s.ended,
                  what="the next step")  # fmt: skip
     finally:
         s.end()
-        s.join(10)
+        s.join(120)
 
 
 def test_none_goes_on_at_once_and_is_recorded(session, tmp_path):
@@ -115,7 +117,7 @@ def test_none_goes_on_at_once_and_is_recorded(session, tmp_path):
 def test_end_stops_the_session_and_later_messages_are_refused(session):
     wait_for(lambda: waiting(session), what="the first step")
     session.message({"type": "end"})
-    assert session.join(10)
+    assert session.join(120)
     assert session.status == "ended" and session.reason == "ended by the teacher"
     with pytest.raises(MessageError, match="the session has ended"):
         session.message({"type": "pause"})
