@@ -192,8 +192,8 @@ def test_every_bundled_model_declares_what_it_has():
     assert xcs.weights_targets and q.weights_targets
     assert xcs.capacity == xcs.config.N and q.capacity is None
     assert type(xcs).sizes is not Model.sizes  # the XCS's own, in one call
-    for c in (CountContingency(),):
-        assert isinstance(c, Contingency) and c.to_dict()["format"] == "sgxcs.contingency"
+    c = CountContingency()
+    assert isinstance(c, Contingency) and c.to_dict()["format"] == "sgxcs.contingency"
 
 
 def test_every_bundled_neural_model_declares_what_it_has():

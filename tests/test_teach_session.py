@@ -142,3 +142,27 @@ def test_a_folder_of_another_session_or_of_something_else_is_refused(tmp_path):
     mux = cfg.load("mux6")
     with pytest.raises(ValueError, match="needs the button task"):
         Session(SessionFolder.open(tmp_path / "m", mux, 0, mux))
+
+
+def test_the_persons_teacher_replays_then_asks_and_keeps_its_own_record(tmp_path):
+    """The teacher owns the record of its answer (``take``) and knows the session only by the
+    two calls it is given: it writes none of the session's state."""
+    from envs.recording import SignalRecord
+    from envs.signals import Signal
+    from experiments.teach.teacher import PersonTeacher, ReplayError
+
+    nod = Signal("nod", 2)
+    recorded = [SignalRecord(0, 0, 0, 1.0, 0.5, (1, 2, 3), nod, 4)]
+    live, asked = [], []
+
+    def ask(call, state):
+        asked.append((call, state))
+        return SignalRecord(call, 0, 1, 2.0, 0.1, state, None, -1)
+
+    t = PersonTeacher(recorded, tmp_path, live.append, ask)
+    assert t.replaying and t.signal([1, 2, 3]) == nod and t.take() == recorded[0]
+    assert t.take() is None and not t.replaying and live == [] and asked == []
+    assert t.signal([3, 2, 1]) is None and live == [1] and asked == [(1, (3, 2, 1))]
+    assert t.take().action == -1 and t.signals_given == 1
+    with pytest.raises(ReplayError, match="call 0 of the recorded session saw the task state"):
+        PersonTeacher(recorded, tmp_path, live.append, ask).signal([0, 0, 0])
