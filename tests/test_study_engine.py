@@ -58,7 +58,8 @@ def test_an_older_reproduction_resumes_without_recomputing(local, tmp_path, caps
     assert main(["figures", str(old)]) == 0
     assert capsys.readouterr().out.strip().endswith(f"report: {old / 'report.md'}")
     argv = ["reproduce", "--models", *MODELS, "--runs", "2", "--problems", "150", "--window",
-            "10", "--smooth", "10", "--quiet", "--jobs", "1", "--out", str(old), "--json"]  # fmt: skip
+            "10", "--smooth", "10", "--quiet", "--jobs", "1", "--out", str(old),
+            "--json"]  # fmt: skip
     assert main(argv) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["runs_computed"] == 0 and printed["runs_skipped"] == 4
