@@ -243,7 +243,7 @@ class Session:
             log.info("replaying %d recorded signals", len(folder.records))
         else:
             self._go_live(0)
-        for i, trial in enumerate(iterate(self.config, self.seed, run)):
+        for i, trial in enumerate(iterate(run)):
             line = trial_line(trial)
             if i < len(recorded):
                 if line != recorded[i]:
