@@ -74,22 +74,21 @@ def rows_of(root: Path) -> list[dict[str, Any]]:
                 "size": [cell.values[a] for a in size_axes],
                 "problems": cell.config["run"]["problems"], "conv": conv, "signals": signals,
             }  # fmt: skip
+    horizons = {k: stats.horizon_values(r["conv"], r["problems"]) for k, r in rows.items()}
+    tests = stats.reference_tests(  # the one rule: against the reference, Holm over the map
+        horizons, {k: refs if isinstance(refs, str) else refs[k] for k in rows}
+    )
     for key, r in rows.items():
-        ref = refs if isinstance(refs, str) else refs[key]
-        if ref == key or ref not in rows:
-            continue
-        x = stats.horizon_values(r["conv"], r["problems"])
-        y = stats.horizon_values(rows[ref]["conv"], r["problems"])
-        r["p"] = stats.mann_whitney(x, y)["p"]
-        r["a12"] = stats.a12(x, y)
+        if "p" in tests[key]:
+            r["p"], r["a12"] = tests[key]["p"], tests[key]["a12"]
     order = manifest["spec"]["axes"]
 
     def at(r: dict[str, Any]) -> list[int]:  # sizes first, the models' order within (stable)
         return [order[a].index(v) for a, v in zip(size_axes, r["size"])]
 
     out = sorted(rows.values(), key=at)
-    for r, p in zip(out, stats.holm([r.get("p") for r in out])):
-        r["p_holm"] = p
+    for r in out:
+        r["p_holm"] = tests[r["cell"]]["p_holm"]
     return out
 
 
