@@ -162,8 +162,9 @@ def write_report(
         )
     out += [
         "",
-        f'Medians over runs; "final" is the mean of the last {summary["smooth"]} test problems '
-        "(the last point of the smoothed curve); teacher signals: signals given over the run.",
+        f'Medians over runs; "final" is the mean of the last {summary["window"]} test problems '
+        "of a run (the convergence window: `experiments.run.metrics.final`); teacher signals: "
+        "signals given over the run.",
         "",
     ]
     for _metric, (name, title, _) in CURVES.items():
