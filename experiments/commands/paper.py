@@ -46,7 +46,7 @@ def _add_run_options(p: argparse.ArgumentParser, default_out: str) -> None:
         action="append",
         default=[],
         metavar="SECTION.KEY=VALUE",
-        help="override a config value in every model whose config has that section, "
+        help="override a config value in every model that takes it (experiments/study/grid.py), "
         "e.g. --set agent.bootstrap_experience=false (repeatable)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")  # fmt: skip

@@ -107,7 +107,8 @@ def add_commands(sub) -> None:
         help="a grid of configs x seeds (local processes or a Ray cluster): table, statistics, "
         "figures, report",
         description="Run every cell x seed of the sweep SPEC (a TOML file, or the name of a "
-        "bundled spec in experiments/sweeps/) that is not done yet into --out, then write "
+        "bundled spec in experiments/sweeps/: engagement_consistency, paper, guidance_map) that "
+        "is not done yet into --out, then write "
         "table.csv (one row per run), cells.csv (statistics and tests against the reference "
         "cell), the figures and report.md. Started again with the same command, it computes "
         "the missing runs only.",
@@ -150,8 +151,8 @@ def add_commands(sub) -> None:
         action="append",
         default=[],
         metavar="SECTION.KEY=VALUE",
-        help="override a config value in every cell (not an axis), e.g. "
-        "--set run.problems=2000 (repeatable)",
+        help="override a config value in every cell that takes it (not an axis; the rule: "
+        "experiments/study/grid.py), e.g. --set run.problems=2000 (repeatable)",
     )
     p.add_argument(
         "--retries",

@@ -21,9 +21,22 @@ A spec::
     teacher.engagement = 0.03            # (a list matches any of its values)
     teacher.consistency = [0.9, 0.8]
 
+A model (``sweep.models``, the model axis) is a config's name or path, optionally with overrides
+of its own: ``"sgxcs:agent.bootstrap_actions=terminal"``. An axis named by a plain word may list
+tables of settings, each value one table::
+
+    sizes = [{env.n_buttons = 5}, {env.n_buttons = 10, run.problems = 40000, task.N = 4000}]
+
+``sweep.page`` names what draws the folder: ``"sweep"`` (default: tables, figures, report),
+``"paper"`` (a reproduction's folder and report: models only, ``sweep.smooth``) or
+``"guidance_map"`` (a sweep's page and the map table).
+
 A cell is one point of the grid: its config is the base (or the cell's model) with the fixed
-values, the cell's axis values and the command's ``--set`` overrides applied, checked like any
-config. Its key (the folder name under ``runs/``) is ``axis=value`` joined by commas.
+values, the settings of its table values, its plain axis values, the command's ``--set``
+overrides, then the model's own overrides applied, checked like any config. A fixed value, a
+table's setting or a ``--set`` applies to the cells that take it (``experiments.study.grid``: the
+one rule, for every command); a plain axis value needs its section in every cell. A cell's key
+(its folder under ``runs/``) is ``axis=value`` joined by commas; on a paper page, the model's key.
 """
 
 from __future__ import annotations
