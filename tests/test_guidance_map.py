@@ -52,15 +52,15 @@ def test_a_setting_no_model_takes_is_refused():
 
 
 def test_the_map_page_names_models_by_their_listed_spec(gmap, tmp_path):
-    spec = gmap.spec_for([5, 10], 2, 120)
-    keep = [c for c in spec.cells if c.spec in ("xcs", "buttons_qtable")]
+    wrapped = gmap.spec_for([5, 10], 2, 120)  # the benchmark's wrapper: the bundled study
+    assert {c.config["env"]["n_buttons"] for c in wrapped.cells} == {5, 10}
+    assert {c.config["run"]["problems"] for c in wrapped.cells} == {120}
     spec = parse_spec(
         {"sweep": {"page": "guidance_map", "models": ["xcs", "buttons_qtable"], "seeds": 2,
                    "reference": {"model": "xcs"}},
          "axes": {"sizes": [{"env": {"n_buttons": 5}},
                             {"env": {"n_buttons": 10}, "task": {"N": 4000}}]}},
         "map", None, ["run.problems=120"])  # fmt: skip
-    assert len(keep) == 4 and [c.config for c in keep] != []
     result = run_study(spec, tmp_path / "m", LocalBackend(2), progress=False)
     rows = result["summary"]["map"]
     assert [(r["key"], r["n_buttons"]) for r in rows] == [

@@ -61,7 +61,7 @@ def show(printed: dict[str, Any], as_json: bool, name: str = "") -> None:
     if best:
         print("  fastest medians: " + "; ".join(f"{c} {m:g}" for m, c in best))
     if ref:
-        print(f"  reference: {', '.join(ref[:3])}")
+        print(f"  reference: {'; '.join(ref[:3])}")
     if printed.get("map"):
         print(f"  map: {printed['map']}")
     print(f"report: {printed['report']}")
