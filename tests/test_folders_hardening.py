@@ -224,7 +224,7 @@ def test_row4_the_resume_redoes_a_damaged_run_saying_so(made, tmp_path, capsys, 
     good = trials.read_bytes()
     _cut(trials)
     argv = sweep_argv(made["spec"], root) if kind == "sweep" else reproduce_argv(root)
-    assert main(argv) == 0
+    assert main([*argv, "--json"]) == 0
     captured = capsys.readouterr()
     said = [line for line in captured.err.splitlines() if "redoing the run" in line]
     assert len(said) == 1 and str(trials) in said[0], captured.err

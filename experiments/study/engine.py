@@ -62,7 +62,8 @@ def check_cells(spec: Spec) -> None:
             run = build(cell.config, spec.seeds[0])
             run.env.close()
         except (ValueError, TypeError, KeyError) as e:
-            raise ValueError(f"cell {cell.label!r}: {e}") from e
+            what = f"model {cell.spec!r}" if spec.page == "paper" else f"cell {cell.label!r}"
+            raise ValueError(f"{what}: {e}") from e
 
 
 def pending_runs(root: Path, spec: Spec, log: Any = None) -> tuple[list[Task], int]:
