@@ -85,11 +85,14 @@ def test_ctrl_c_stops_a_run_within_a_second_keeping_its_rows(tmp_path, start):
     assert sorted(p.name for p in out.iterdir()) == [".lock", ".sgxcs.json", "trials.csv.partial"]
 
 
-def test_ctrl_c_stops_a_reproduction_and_its_workers(tmp_path, start):
+def test_ctrl_c_stops_a_reproduction_and_its_workers(tmp_path, start, monkeypatch):
     out = tmp_path / "repro"
+    scratch = tmp_path / "scratch"  # the study engine's workers run in temporary folders there
+    scratch.mkdir()
+    monkeypatch.setenv("TMPDIR", str(scratch))
     proc = start("reproduce", "--models", "xcs", "--runs", "2", "--problems", "100000000",
                  "--jobs", "2", "--quiet", "--out", str(out))  # fmt: skip
-    pattern = str(out / "runs" / "*" / "*" / "trials.csv.partial")
+    pattern = str(scratch / "sgxcs-sweep-*" / "trials.csv.partial")
     wait_for(lambda: len(glob.glob(pattern)) == 2, proc)
     seconds, stdout, stderr = interrupt(proc)
     assert proc.returncode == 130
@@ -102,6 +105,7 @@ def test_ctrl_c_stops_a_reproduction_and_its_workers(tmp_path, start):
     time.sleep(0.5)
     assert {p: os.path.getsize(p) for p in glob.glob(pattern)} == sizes
     assert not list(out.glob("runs/*/*/summary.json"))
+    assert not glob.glob(str(scratch / "sgxcs-sweep-*"))  # their temporary folders removed
 
 
 @pytest.mark.parametrize("where", ["line", "on_trial"])
