@@ -451,3 +451,24 @@ def test_a_sigkilled_ray_sweep_leaves_no_ray_process_and_no_temporary_folder(tmp
         proc.kill()
         proc.wait()
         proc.stderr.close()
+
+
+def test_a_run_folder_has_its_mark_from_its_first_moment_and_a_stale_staging_one_is_reaped(
+    tmp_path, monkeypatch
+):
+    """A worker killed at any moment leaves no folder ``reap`` cannot recognise: the folder is
+    made under a staging name, locked and marked, then renamed; a staging folder left by a kill
+    before the rename is removed once it is ``STAGING_STALE_S`` old and its lock is free."""
+    monkeypatch.setattr(compute.tempfile, "tempdir", str(tmp_path))
+    with compute.scratch() as path:
+        assert path.name.startswith(compute.SCRATCH_PREFIX)
+        assert (path / compute._OWNED).is_file()
+        assert compute.reap(tmp_path) == []  # its lock is held: in use
+    fresh = tmp_path / f"{compute._STAGING_PREFIX}fresh"
+    old = tmp_path / f"{compute._STAGING_PREFIX}old"
+    for d in (fresh, old):
+        d.mkdir()
+    past = time.time() - compute.STAGING_STALE_S - 5
+    os.utime(old, (past, past))
+    assert compute.reap(tmp_path) == [old]
+    assert fresh.is_dir() and not old.exists()

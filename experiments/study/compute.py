@@ -17,6 +17,7 @@ import contextlib
 import os
 import shutil
 import tempfile
+import time
 import traceback
 from collections.abc import Iterator
 from pathlib import Path
@@ -35,6 +36,10 @@ SUMMARY = "summary.json"
 SCRATCH_PREFIX = "sgxcs-sweep-"
 #: Written into a temporary folder once its process holds the folder's lock.
 _OWNED = ".owner"
+#: A run folder being made (locked and marked, not yet renamed to SCRATCH_PREFIX*).
+_STAGING_PREFIX = ".sgxcs-sweep-new-"
+#: A staging folder this old whose lock is free was left by a process killed while making it.
+STAGING_STALE_S = 600.0
 
 
 def compute(config: dict[str, Any], seed: int) -> dict[str, Any]:
@@ -81,12 +86,18 @@ def scratch() -> Iterator[Path]:
     process holds its lock meanwhile, so that :func:`reap` knows it is in use. The folders of
     processes that died are removed first."""
     reap()
-    path = Path(tempfile.mkdtemp(prefix=SCRATCH_PREFIX))
-    fd = os.open(path, os.O_RDONLY)
+    # made under a name that ``reap`` does not look at, locked and marked, then renamed (the lock
+    # is the folder's, so it moves with it): a folder named SCRATCH_PREFIX* always has its mark,
+    # however early its process is killed
+    staging = Path(tempfile.mkdtemp(prefix=_STAGING_PREFIX))
+    fd = os.open(staging, os.O_RDONLY)
+    path = staging
     try:
         if fcntl is not None:
             fcntl.flock(fd, fcntl.LOCK_EX)
-            (path / _OWNED).write_text(f"{os.getpid()}\n")
+        (staging / _OWNED).write_text(f"{os.getpid()}\n")
+        path = staging.with_name(SCRATCH_PREFIX + staging.name[len(_STAGING_PREFIX) :])
+        os.rename(staging, path)
         yield path
     finally:
         shutil.rmtree(path, ignore_errors=True)
@@ -97,27 +108,37 @@ def reap(folder: str | Path | None = None) -> list[Path]:
     """Remove the run folders (``sgxcs-sweep-*`` in ``folder``, default the system's temp
     folder) left by processes that died: those whose lock no process holds. Returns them."""
     removed = []
-    for path in sorted(Path(folder or tempfile.gettempdir()).glob(f"{SCRATCH_PREFIX}*")):
+    root = Path(folder or tempfile.gettempdir())
+    for path in sorted(root.glob(f"{SCRATCH_PREFIX}*")):
         if _abandoned(path):
             shutil.rmtree(path, ignore_errors=True)
             removed.append(path)
+    for path in sorted(root.glob(f"{_STAGING_PREFIX}*")):  # killed before its rename
+        with contextlib.suppress(OSError):
+            if time.time() - path.stat().st_mtime > STAGING_STALE_S and _unlocked(path):
+                shutil.rmtree(path, ignore_errors=True)
+                removed.append(path)
     return removed
 
 
-def _abandoned(path: Path) -> bool:
-    """Did the process that made ``path`` die? Its lock is free and its mark is there (a folder
-    without the mark is one whose process has not taken the lock yet, or not one of these)."""
+def _unlocked(path: Path) -> bool:
+    """Is the lock of folder ``path`` free (no process holds it)?"""
     if fcntl is None:
         return False
     try:
         fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
-    except OSError:  # gone, not a folder, or another user's
+    except OSError:
         return False
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:  # its process holds it: in use
-            return False
-        return (path / _OWNED).is_file()
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except OSError:
+        return False
     finally:
         os.close(fd)
+
+
+def _abandoned(path: Path) -> bool:
+    """Did the process that made ``path`` die? Its lock is free and its mark is there (every
+    SCRATCH_PREFIX* folder has its mark: ``scratch`` renames it only once it is marked)."""
+    return _unlocked(path) and (path / _OWNED).is_file()
