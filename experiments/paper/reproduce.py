@@ -30,6 +30,7 @@ from typing import Any
 from experiments.paper import results
 from experiments.run import folder as runfolder
 from experiments.run.folder import LOCK, locked  # noqa: F401  (LOCK, locked: the folder's lock)
+from experiments.study import folder as layout
 from experiments.study.backends import LocalBackend
 from experiments.study.engine import Page, run_sweep
 from experiments.study.spec import Spec
@@ -96,29 +97,14 @@ def previous_invocations(root: Path, manifest: dict[str, Any]) -> list[dict[str,
 
 
 def read_timing(root: Path) -> dict[str, Any] | None:
-    """The reproduction's ``timing.json`` (None when there is none), every field the report
-    uses checked: a value out of type, missing or not finite is refused naming the file and
-    the field."""
-    path = Path(root) / TIMING
-    times = runfolder.read_record(path)
-    if times is None:
-        return None
-    calls = runfolder.need(times, "invocations", "list", path)
-    for k, t in enumerate(calls):
-        where = f"invocations[{k}]."
-        if not isinstance(t, dict):
-            raise ValueError(f"{path}: invocations[{k}]={t!r:.60}; expected a table")
-        for key in ("jobs", "runs_computed", "runs_skipped"):
-            runfolder.need(t, key, "count", path, where)
-        for key in ("wall_s", "aggregate_s"):
-            runfolder.need(t, key, "seconds", path, where)
-        load = runfolder.need(t, "load_average", "list", path, where)
-        if len(load) != 2 or not all(runfolder.is_number(x) for x in load):
-            raise ValueError(f"{path}: {where}load_average={load!r}; expected two numbers")
-    runfolder.need(times, "cpus", "count", path)
-    for key in ("run_time_sum_s", "slowest_run_s"):
-        runfolder.need(times, key, "seconds", path)
-    return times
+    """The reproduction's ``timing.json`` (the study's reader, with the fields a reproduction's
+    report uses: older reproductions record ``jobs`` and no backend)."""
+    return layout.read_timing(
+        root,
+        counts=("jobs", "runs_computed", "runs_skipped"),
+        tables=(),
+        top={"cpus": "count", "run_time_sum_s": "seconds", "slowest_run_s": "seconds"},
+    )
 
 
 def run_time_sum(root: Path, manifest: dict[str, Any]) -> tuple[float, float]:

@@ -296,9 +296,16 @@ def run_dir(root: Path, key: str, seed: int) -> Path:
 TIMING = "timing.json"
 
 
-def read_timing(root: Path) -> dict[str, Any] | None:
-    """The sweep's ``timing.json`` (None when there is none), every field the report uses
-    checked: a value out of type, missing or not finite is refused naming the file and field."""
+def read_timing(
+    root: Path,
+    counts: tuple[str, ...] = ("runs_computed", "runs_failed", "runs_skipped", "cpus"),
+    tables: tuple[str, ...] = ("backend",),
+    top: dict[str, str] | None = None,
+) -> dict[str, Any] | None:
+    """A study's ``timing.json`` (None when there is none), every field its page's report uses
+    checked: a value out of type, missing or not finite is refused naming the file and field.
+    Each invocation has ``counts`` (whole numbers), ``tables``, ``wall_s``, ``aggregate_s`` and
+    ``load_average``; ``top`` names the file's own fields and their kinds (a page's extras)."""
     path = Path(root) / TIMING
     times = runfolder.read_record(path)
     if times is None:
@@ -308,12 +315,15 @@ def read_timing(root: Path) -> dict[str, Any] | None:
         where = f"invocations[{k}]."
         if not isinstance(t, dict):
             raise ValueError(f"{path}: invocations[{k}]={t!r:.60}; expected a table")
-        for key in ("runs_computed", "runs_failed", "runs_skipped", "cpus"):
+        for key in counts:
             runfolder.need(t, key, "count", path, where)
         for key in ("wall_s", "aggregate_s"):
             runfolder.need(t, key, "seconds", path, where)
-        runfolder.need(t, "backend", "table", path, where)
+        for key in tables:
+            runfolder.need(t, key, "table", path, where)
         load = runfolder.need(t, "load_average", "list", path, where)
         if len(load) != 2 or not all(runfolder.is_number(x) for x in load):
             raise ValueError(f"{path}: {where}load_average={load!r}; expected two numbers")
+    for key, kind in (top or {}).items():
+        runfolder.need(times, key, kind, path)
     return times
