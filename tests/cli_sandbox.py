@@ -89,6 +89,9 @@ class Sandbox:
 
 
 def _serve() -> None:
+    # the forked children run ``main`` in this process: Ctrl-C must be a KeyboardInterrupt here,
+    # even when the suite was started with SIGINT ignored (see conftest.py)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     import experiments.cli  # noqa: F401  (warm: imported once, shared by every child)
     import experiments.diagnose  # noqa: F401
     import experiments.paper.reproduce  # noqa: F401
