@@ -445,7 +445,7 @@ def test_a_sigkilled_ray_sweep_leaves_no_ray_process_and_no_temporary_folder(tmp
         proc.wait()
         # Without the watchdog, Ray's agents outlive the driver by a minute or more.
         poll(lambda: not any(running(p, s) for p, s in ray_processes.items()),
-             "a process of the sweep's Ray instance lives on", seconds=45)  # fmt: skip
+             "a process of the sweep's Ray instance lives on")  # fmt: skip
         poll(lambda: not scratch_folders(tmp_path), "a temporary folder was left")
     finally:
         proc.kill()

@@ -109,7 +109,7 @@ def reap(folder: str | Path | None = None) -> list[Path]:
     folder) left by processes that died: those whose lock no process holds. Returns them."""
     removed = []
     root = Path(folder or tempfile.gettempdir())
-    for path in sorted(root.glob(f"{SCRATCH_PREFIX}*")):
+    for path in scratch_left(root):
         if _abandoned(path):
             shutil.rmtree(path, ignore_errors=True)
             removed.append(path)
@@ -119,6 +119,12 @@ def reap(folder: str | Path | None = None) -> list[Path]:
                 shutil.rmtree(path, ignore_errors=True)
                 removed.append(path)
     return removed
+
+
+def scratch_left(folder: str | Path | None = None) -> list[Path]:
+    """The run folders (``sgxcs-sweep-*``) still in ``folder`` (default the system's temp
+    folder), in use or not."""
+    return sorted(Path(folder or tempfile.gettempdir()).glob(f"{SCRATCH_PREFIX}*"))
 
 
 def _unlocked(path: Path) -> bool:

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from experiments.study.backends import Done, Task, _interrupt_says_so
-from experiments.study.compute import compute_safe, reap
+from experiments.study.compute import compute_safe, reap, scratch_left
 from experiments.study.workers import THREAD_VARS, cpu_count
 
 # -- Ray --------------------------------------------------------------------------------------
@@ -27,6 +27,8 @@ from experiments.study.workers import THREAD_VARS, cpu_count
 #: Seconds a cluster at ``--address`` has to accept a connection before the sweep is refused
 #: (Ray itself retries for many minutes, about 40 s a try, where nothing listens).
 CONNECT_TIMEOUT_S = 5.0
+#: How long the watchdog goes on removing the run folders of a dead driver's Ray workers.
+REAP_S = 60.0
 #: Ray's tries to reach a cluster's GCS once its address accepts connections (about 40 s each;
 #: Ray's default is 20), so that a port that is no Ray cluster is refused within a minute. An
 #: ``RAY_gcs_server_port_wait_time_s`` set in the environment is left as it is.
@@ -326,7 +328,14 @@ def watch(driver: int, session: str, every: float = 0.5) -> None:
     deadline = time.monotonic() + 30
     while any(_running(pid, seen[pid]) for pid in left) and time.monotonic() < deadline:
         time.sleep(0.05)  # until they are gone: the folders of their runs are free then
-    reap()
+    # a worker the records missed (started after the last one) dies once its raylet is gone,
+    # freeing its run's folder a moment later: reap until none is left, for a while
+    deadline = time.monotonic() + REAP_S
+    while True:
+        reap()
+        if not scratch_left() or time.monotonic() > deadline:
+            break
+        time.sleep(0.2)
 
 
 def _instance(driver: int, session: str) -> dict[int, str]:
