@@ -69,6 +69,9 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
         self._shapes: np.ndarray | None = None
         self._target: int | None = None
         self._gaze: int | None = None
+        #: grows each time the buttons are laid out (a seeded reset): a teacher's cache of who is
+        #: who is good while it stays the same
+        self.layout_id = 0
 
     # -- state ------------------------------------------------------------------------------
 
@@ -126,6 +129,7 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
         if seed is not None or self._colours is None:
             self._colours = self.np_random.permutation(self.n_buttons)
             self._shapes = self.np_random.permutation(self.n_buttons)
+            self.layout_id += 1
         self._target = int(self.np_random.integers(self.n_buttons))
         self._gaze = int(self.np_random.integers(self.n_buttons))
         info = {
@@ -143,7 +147,8 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
                 f"action={action!r} is not in the action space 0..{self.n_buttons} "
                 "(0 = press, i = gaze at button i-1)"
             )
-        action = int(action)
+        if type(action) is not int:
+            action = int(action)
         if action == PRESS:
             success = self._gaze == self._target
             reward = REWARD_RIGHT_PRESS if success else REWARD_WRONG_PRESS
@@ -176,4 +181,4 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
     def _observation(self) -> np.ndarray:
         colours, shapes = self._layout()
         t = self.target
-        return np.array([colours[t], shapes[t], self.gaze], dtype=np.int64)
+        return np.array((colours[t], shapes[t], self._gaze), dtype=np.int64)

@@ -94,17 +94,29 @@ def decode_signal(bits: Sequence[int] | np.ndarray, n_buttons: int) -> Signal:
     )
 
 
+_INT64 = np.dtype(np.int64)
+
+
 class TaskStateEncoder:
     """Encodes a task state (colour, shape, gaze) as ``3N`` one-hot bits.
 
-    Also encodes RBXCS's "signal", which is a task state.
+    Also encodes RBXCS's "signal", which is a task state. The env's observations (int64 arrays)
+    are encoded once per state and then given from a cache: the same state gives the same array,
+    which callers must not write into (the agent and its models only read states).
     """
 
     def __init__(self, n_buttons: int = 5) -> None:
         self.n_buttons = _check_n_buttons(n_buttons)
         self.n_bits = 3 * self.n_buttons
+        self._cache: dict[bytes, np.ndarray] = {}
 
     def __call__(self, obs: Sequence[int] | np.ndarray) -> np.ndarray:
+        if type(obs) is np.ndarray and obs.dtype is _INT64 and obs.shape == (3,):
+            key = obs.tobytes()
+            bits = self._cache.get(key)
+            if bits is None:  # checked and encoded once per state
+                bits = self._cache[key] = one_hot_task_state(obs, self.n_buttons)
+            return bits
         return one_hot_task_state(obs, self.n_buttons)
 
     def decode(self, bits: Sequence[int] | np.ndarray) -> tuple[int, int, int]:
@@ -112,14 +124,21 @@ class TaskStateEncoder:
 
 
 class SignalEncoder:
-    """Encodes a :class:`Signal` as ``2 + N`` bits (Table 2's layout)."""
+    """Encodes a :class:`Signal` as ``2 + N`` bits (Table 2's layout), each signal once: the
+    same signal gives the same array, which callers must not write into."""
 
     def __init__(self, n_buttons: int = 5) -> None:
         self.n_buttons = _check_n_buttons(n_buttons)
         self.n_bits = 2 + self.n_buttons
+        self._cache: dict[Signal, np.ndarray] = {}
 
     def __call__(self, signal: Signal) -> np.ndarray:
-        return encode_signal(signal, self.n_buttons)
+        bits = self._cache.get(signal) if type(signal) is Signal else None
+        if bits is None:
+            bits = encode_signal(signal, self.n_buttons)
+            if type(signal) is Signal:
+                self._cache[signal] = bits
+        return bits
 
     def decode(self, bits: Sequence[int] | np.ndarray) -> Signal:
         return decode_signal(bits, self.n_buttons)

@@ -62,6 +62,9 @@ class BaseTeacher(ABC):
         self.signals_given = 0
 
 
+_INT64 = np.dtype(np.int64)
+
+
 def _task_state(task_state: Sequence[int] | np.ndarray, n_buttons: int) -> tuple[int, int, int]:
     arr = np.asarray(task_state)
     if arr.shape != (3,):
@@ -127,6 +130,12 @@ class Teacher(BaseTeacher):
                     f"n_buttons={task.n_buttons}; expected the same number"
                 )
         self.rng = np.random.default_rng(seed)
+        #: the paper's signal of each task state seen (by the observation's bytes), good while
+        #: the buttons' layout stays the one they were computed for (``layout_id``)
+        self._signals: dict[bytes, Signal] = {}
+        self._layout_id: int | None = None
+        self._unwrapped: Any = None
+        self._unwrapped_of: Any = None
 
     @classmethod
     def for_env(cls, env: Any, **options: Any) -> Teacher:
@@ -139,9 +148,29 @@ class Teacher(BaseTeacher):
         return None if self.budget is None else max(self.budget - self.signals_given, 0)
 
     def correct_signal(self, task_state: Sequence[int] | np.ndarray) -> Signal:
-        """The paper's signal for ``task_state``: nod iff gazing at the target; point at it."""
+        """The paper's signal for ``task_state``: nod iff gazing at the target; point at it.
+
+        An observation of the env (an int64 array) is checked and answered once per state and
+        layout; later calls give the remembered signal."""
+        task = self._task()
+        state = task_state
+        if type(state) is np.ndarray and state.dtype is _INT64 and state.shape == (3,):
+            layout = getattr(task, "layout_id", None)
+            if layout != self._layout_id or layout is None:
+                self._signals.clear()
+                self._layout_id = layout
+            key = state.tobytes()
+            sig = self._signals.get(key)
+            if sig is None:
+                sig = self._correct(task, state)
+                if layout is not None:
+                    self._signals[key] = sig
+            return sig
+        return self._correct(task, task_state)
+
+    def _correct(self, task: _ButtonTask, task_state: Sequence[int] | np.ndarray) -> Signal:
         colour, shape, gaze = _task_state(task_state, self.n_buttons)
-        target = self._task().button_of(colour, shape)
+        target = task.button_of(colour, shape)
         return Signal(NOD if gaze == target else SHAKE, target)
 
     def signal(
@@ -170,7 +199,9 @@ class Teacher(BaseTeacher):
                 "this Teacher has no env to find the target in; build it with "
                 "Teacher.for_env(env) or Teacher(..., env=env)"
             )
-        return self.env.unwrapped
+        if self._unwrapped_of is not self.env:  # ``env.unwrapped`` walks every wrapper
+            self._unwrapped, self._unwrapped_of = self.env.unwrapped, self.env
+        return self._unwrapped
 
 
 class TaskStateTeacher(BaseTeacher):

@@ -158,8 +158,9 @@ class SociallyGuidedAgent:
         self._action: int | None = None
         self.bootstraps = 0  # number of social bootstraps (lines 7-11) so far
         self.bootstrapped_actions = 0  # (state, action) virtual updates made so far
-        #: (social state, action) pairs seen to end a problem ("terminal" bootstrap)
-        self._terminal: set[tuple[bytes, int]] = set()
+        #: per social state (its bytes), the actions seen to end a problem from it ("terminal"
+        #: bootstrap), as a mask over the actions
+        self._terminal: dict[bytes, np.ndarray] = {}
 
     @property
     def n_actions(self) -> int:
@@ -195,18 +196,22 @@ class SociallyGuidedAgent:
             social_pred.system
         )  # fmt: skip
         mask = self._bootstrap_mask(s_state, social_pred, values)
-        if not mask.any():
+        n = int(np.count_nonzero(mask))
+        if not n:
             return
         # lines 9-11: learn_target of every action in the mask (Model.learn_targets)
         self.task_model.learn_targets(task_state, values, mask, experience=c.bootstrap_experience,
                                       ga=c.bootstrap_ga, weight=c.bootstrap_weight)  # fmt: skip
         self.bootstraps += 1
-        self.bootstrapped_actions += int(mask.sum())
+        self.bootstrapped_actions += n
 
     def _bootstrap_mask(self, s_state: Any, pred: Prediction, values: np.ndarray) -> np.ndarray:
         """The actions to bootstrap: supported ones, filtered by the reading in force."""
         c = self.config
-        mask = np.array(pred.support, dtype=bool)
+        support = pred.support
+        mask = support.copy() if type(support) is np.ndarray and support.dtype == bool else (
+            np.array(support, dtype=bool)
+        )  # fmt: skip
         mask = BOOTSTRAP_ACTIONS[c.bootstrap_actions](self, s_state, pred, values, mask)
         if c.bootstrap_gate == "reliable":
             if pred.experience is None or pred.error is None:
@@ -236,7 +241,11 @@ class SociallyGuidedAgent:
                                   ga=ga)  # fmt: skip
             if self._s_state is not None:  # lines 17-18
                 if done:
-                    self._terminal.add((np.asarray(self._s_state).tobytes(), self._action))
+                    key = np.asarray(self._s_state).tobytes()
+                    ends = self._terminal.get(key)
+                    if ends is None:
+                        ends = self._terminal[key] = np.zeros(self.n_actions, dtype=bool)
+                    ends[self._action] = True
                 self._learn_social(reward, next_task_state, done)
         self._action = None
 
@@ -276,8 +285,8 @@ def _terminal(
     agent: SociallyGuidedAgent, s_state: Any, pred: Prediction, values: np.ndarray, mask: np.ndarray
 ) -> np.ndarray:
     """The reading "terminal": the actions that have ended a problem from this signal."""
-    key = np.asarray(s_state).tobytes()
-    return mask & np.array([(key, a) in agent._terminal for a in range(agent.n_actions)])
+    ends = agent._terminal.get(np.asarray(s_state).tobytes())
+    return mask & ends if ends is not None else np.zeros_like(mask)
 
 
 BOOTSTRAP_ACTIONS.update(all=_all, nonnull=_nonnull, terminal=_terminal)

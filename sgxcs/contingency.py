@@ -12,10 +12,14 @@ import numpy as np
 
 from .protocols import Contingency
 
+_INT8 = np.dtype(np.int8)
+
 
 def state_key(state: Any) -> bytes | tuple:
     """A hashable key for a task state or signal: bit vectors (arrays, lists, tuples of small
     ints) share one key per content; anything else must be hashable and is its own key."""
+    if type(state) is np.ndarray and state.dtype is _INT8:
+        return state.tobytes()  # the common case: an encoded state or signal
     if isinstance(state, np.ndarray):
         return state.astype(np.int8, copy=False).tobytes()
     if isinstance(state, (list, tuple)) and all(
@@ -32,6 +36,9 @@ class CountContingency(Contingency):
     def __init__(self) -> None:
         self._counts: dict[Any, dict[Any, int]] = {}
         self._signals: dict[Any, Any] = {}
+        #: per task state, the key of its most likely signal, kept in step by ``observe`` (so
+        #: that ``social_state``, asked every step, reads it instead of scanning the row)
+        self._best: dict[Any, Any] = {}
         self.observations = 0
 
     def observe(self, task_state: Any, signal: Any) -> None:
@@ -39,10 +46,20 @@ class CountContingency(Contingency):
         if signal is None:
             raise ValueError("signal is None: only given signals are observed")
         key = state_key(signal)
-        self._signals.setdefault(key, signal)
-        row = self._counts.setdefault(state_key(task_state), {})
-        row[key] = row.get(key, 0) + 1
+        if key not in self._signals:
+            self._signals[key] = signal
+        state = state_key(task_state)
+        row = self._counts.get(state)
+        if row is None:
+            row = self._counts[state] = {}
+        n = row.get(key, 0) + 1
+        row[key] = n
         self.observations += 1
+        best = self._best.get(state)
+        if best is None or best == key or n > row[best]:
+            self._best[state] = key  # it leads (alone, or it already did)
+        elif n == row[best]:  # a tie: the first of the leaders in order of first sight
+            self._best[state] = max(row, key=row.__getitem__)
 
     def knows(self, task_state: Any) -> bool:
         """Has any signal been seen with this task state? (exactly when ``social_state`` gives
@@ -58,11 +75,8 @@ class CountContingency(Contingency):
 
     def social_state(self, task_state: Any) -> Any | None:
         """The most likely signal for the task state, or None (Algorithm 1, line 5)."""
-        row = self._counts.get(state_key(task_state))
-        if not row:
-            return None
-        best = max(row, key=row.__getitem__)  # first maximum in insertion order
-        return self._signals[best]
+        best = self._best.get(state_key(task_state))  # first maximum in insertion order
+        return None if best is None else self._signals[best]
 
     def __len__(self) -> int:
         """Number of task states with a known signal."""

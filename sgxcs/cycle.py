@@ -274,6 +274,18 @@ def covered_action_set(T, x, action, t, mna, ca, ga, rng):
 
 
 @njit(cache=True)
+def learn_now(T, x, action, target, t, mna, ca, ga, ua, rng, experience, do_as_sub, do_ga) -> int:
+    """``covered_action_set`` then ``update_members`` in one call: [A](x, action) of a freshly
+    generated (covered) match set moves toward ``target`` at once (a single-step learning step
+    of a model that did not act, e.g. the Social Model's). Returns the size of [A]."""
+    P, cover, g, u = columns(T), cover_from(ca), ga_from(ga), update_from(ua)
+    mset = generate_match_set(P, x, t, mna, g.n_actions, cover, g, rng)
+    aset = action_set(P, mset, action)
+    remember_set(P, aset, P.meta[META_VERSION])
+    return update_action_set(P, aset, x, target, t, u, g, rng, experience, do_as_sub, do_ga)
+
+
+@njit(cache=True)
 def update_previous(T, prev_uids, prev_x, prev_reward, next_x, t, mna, ca, ga, ua, rng, gamma,
                     prev_ga, do_as_sub) -> None:  # fmt: skip
     """The pending [A]-1 update when no step in ``next_x`` follows (the problem was cut off, or
@@ -306,6 +318,15 @@ def update_each(T, x, targets, mask, t, mna, ca, ua, ga, rng, experience, do_as_
 
 
 @njit(cache=True)
+def targets_ok(targets, mask, limit) -> bool:
+    """Every target where ``mask`` is set is finite and at most ``limit`` in magnitude."""
+    for a in range(targets.shape[0]):
+        if mask[a] and not abs(targets[a]) <= limit:  # NaN fails the comparison too
+            return False
+    return True
+
+
+@njit(cache=True)
 def bits_ok(x) -> bool:
     for j in range(x.shape[0]):
         if x[j] != 0 and x[j] != 1:
@@ -318,5 +339,7 @@ _ACT_STEP = _Compiled(act_step)
 _UPDATE_MEMBERS = _Compiled(update_members)
 _COVERED_ACTION_SET = _Compiled(covered_action_set)
 _UPDATE_PREVIOUS = _Compiled(update_previous)
+_LEARN_NOW = _Compiled(learn_now)
+_TARGETS_OK = _Compiled(targets_ok)
 _UPDATE_EACH = _Compiled(update_each)
 _PREDICT_STATE = _Compiled(predict_state)

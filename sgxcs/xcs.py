@@ -21,11 +21,13 @@ from .config import XCSConfig
 from .cycle import (
     _ACT_STEP,
     _COVERED_ACTION_SET,
+    _LEARN_NOW,
     _NO_UIDS,
     _PREDICT_STATE,
     _UPDATE_EACH,
     _UPDATE_MEMBERS,
     _UPDATE_PREVIOUS,
+    _TARGETS_OK,
     bits_ok,
 )
 from .files import write_text_atomic
@@ -51,7 +53,15 @@ from .update import update_array, update_params
 
 FORMAT, FORMAT_VERSION = validate.FORMAT, validate.FORMAT_VERSION
 _INT8 = np.dtype(np.int8)
+_F64 = np.dtype(np.float64)
+_BOOL = np.dtype(np.bool_)
 _BITS = bytes((0, 1))
+
+
+def _ready(a: Any, dtype: np.dtype) -> bool:
+    """``a`` is already what a compiled entry point takes: a C-contiguous, aligned, writeable
+    array of ``dtype`` (so no ``np.require`` copy or check is needed)."""
+    return type(a) is np.ndarray and a.dtype is dtype and a.flags.carray
 
 
 class XCS(Model):
@@ -201,6 +211,12 @@ class XCS(Model):
             and (chosen[0] is x or chosen[0].tobytes() == x.tobytes())
         ):
             uids = chosen[2]
+        elif done:  # a fresh [A], updated at once: one compiled call
+            _LEARN_NOW.call(
+                self.population.packed, x, a, r, self.time, self._mna, self._cover, self._g,
+                self._u, self.rng, True, self._do_as_sub, bool(ga),
+            )  # fmt: skip
+            return
         else:
             uids = _COVERED_ACTION_SET.call(
                 self.population.packed, x, a, self.time, self._mna, self._cover, self._g,
@@ -260,20 +276,20 @@ class XCS(Model):
         """``learn_target(state, a, targets[a])`` for every action with ``mask[a]``, in action
         order, in one compiled call (exactly the same result as the loop)."""
         x = self._state(state)
-        t = np.require(targets, np.float64, "CAW")
-        m = np.require(mask, np.bool_, "CAW")
+        t = targets if _ready(targets, _F64) else np.require(targets, np.float64, "CAW")
+        m = mask if _ready(mask, _BOOL) else np.require(mask, np.bool_, "CAW")
         if t.shape != (self.n_actions,) or m.shape != (self.n_actions,):
             raise ValueError(
                 f"targets {t.shape} / mask {m.shape}: expected shape ({self.n_actions},) each"
             )
-        if not np.isfinite(t[m]).all():
-            raise ValueError(f"targets {t.tolist()} are not finite where mask is set")
-        if (np.abs(t[m]) > REWARD_LIMIT).any():
+        if not _TARGETS_OK.call(t, m, REWARD_LIMIT):  # finite and bounded where the mask is set
+            if not np.isfinite(t[m]).all():
+                raise ValueError(f"targets {t.tolist()} are not finite where mask is set")
             raise ValueError(f"targets {t.tolist()}: expected magnitudes at most {REWARD_LIMIT:g}")
         self._update_each(x, t, m, experience, ga, weight)
 
     def _update_each(self, x, targets, mask, experience: bool, ga: bool, weight: float) -> None:
-        w = finite(weight, "weight")
+        w = weight if type(weight) is float and 0.0 < weight <= 1.0 else finite(weight, "weight")
         if not 0.0 < w <= 1.0:
             raise ValueError(f"weight={weight!r}: expected a factor in (0, 1]")
         _UPDATE_EACH.call(
@@ -414,6 +430,7 @@ def warm_up() -> None:
         a = x.act(s, True)
         x.learn(s, a, 1.0, s, False)
         x.learn(s, x.act(s, False), 0.0, None, True)
+    x.learn(s, 1, 1.0, None, True)  # a fresh [A], updated at once (``learn_now``)
     x.learn_targets(s, np.zeros(2), np.ones(2, dtype=np.bool_), ga=True)
     x.predict(s)
 

@@ -24,6 +24,8 @@ def multistep_run(states: list[np.ndarray], seed: int) -> dict:
             m.learn(x, a, 10.0 * a, nx, False)
         if k % 7 == 0:
             m.learn(nx, 2, 3.0, x, False)  # a learn without act: covered [A], flushed later
+        if k % 11 == 0:
+            m.learn(nx, 1, 50.0, None, True)  # a learn without act that ends: learn_now
         if k % 4 == 0:
             m.learn_targets(x, np.array([5.0, 0.0, 700.0]), np.array([True, False, True]),
                             ga=True)  # fmt: skip
@@ -37,7 +39,7 @@ def test_entry_points_give_the_dispatchers_results(monkeypatch):
     for e in ENTRY_POINTS:
         monkeypatch.setattr(e, "call", e.dispatcher)  # the dispatcher, typing every call
     assert multistep_run(states, 3) == fast
-    assert len(ENTRY_POINTS) == 6
+    assert len(ENTRY_POINTS) == 8
 
 
 @pytest.mark.parametrize("layout", ["strided", "readonly", "int64", "list"])
