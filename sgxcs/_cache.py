@@ -14,7 +14,9 @@ import os
 from pathlib import Path
 
 #: The modules with compiled routines (any of them may be inlined into another).
-COMPILED = ("population.py", "ga.py", "update.py", "cycle.py", "xcs.py", "random.py")
+COMPILED = (
+    "population.py", "ga.py", "update.py", "cycle.py", "guided.py", "xcs.py", "random.py",
+)
 STAMP = "sgxcs-compiled-sources.sha256"
 
 

@@ -18,7 +18,9 @@ from typing import Any
 import numpy as np
 
 from .checks import known_fields
+from .guided import READINGS
 from .protocols import Contingency, Model, Prediction, check_model
+from .xcs import XCS
 
 SOCIAL_MODES = ("reward", "qvalue")
 BOOTSTRAP_PREDICTIONS = ("confident", "system")
@@ -156,6 +158,9 @@ class SociallyGuidedAgent:
         self._t_state: np.ndarray | None = None
         self._s_state: Any | None = None
         self._action: int | None = None
+        #: both models are XCS: lines 8-13 may go in one compiled call (``XCS.act_guided``)
+        self._xcs_pair = type(task_model) is XCS and type(social_model) is XCS
+        self._no_ends = np.zeros(task_model.n_actions, dtype=bool)
         self.bootstraps = 0  # number of social bootstraps (lines 7-11) so far
         self.bootstrapped_actions = 0  # (state, action) virtual updates made so far
         #: per social state (its bytes), the actions seen to end a problem from it ("terminal"
@@ -183,9 +188,42 @@ class SociallyGuidedAgent:
                 self.contingency.observe(task_state, signal)
             self._s_state = self.contingency.social_state(task_state)  # line 5
             if self._s_state is not None:  # lines 7-11
+                fused = self._fused()
+                if fused is not None:  # lines 8-13 in one compiled call (XCS and XCS)
+                    done = self.task_model.act_guided(
+                        task_state, explore, self.social_model, self._s_state,
+                        self._ends(self._s_state), fused,
+                    )  # fmt: skip
+                    if done is not None:
+                        self._action, n = done
+                        if n:
+                            self.bootstraps += 1
+                            self.bootstrapped_actions += n
+                        return self._action
                 self._bootstrap(task_state, self._s_state)
         self._action = self.task_model.act(task_state, explore)  # line 13
         return self._action
+
+    def _fused(self) -> tuple | None:
+        """The reading in force as ``XCS.act_guided`` takes it, when the Task Model and the
+        Social Model are both XCS and the reading is a built-in one; else None (the general
+        path, which gives the same result)."""
+        c = self.config
+        if (
+            self._xcs_pair
+            and c.bootstrap_actions in READINGS
+            and BOOTSTRAP_ACTIONS.get(c.bootstrap_actions) is _BUILT_IN[c.bootstrap_actions]
+        ):
+            return (c.bootstrap_prediction == "confident", READINGS[c.bootstrap_actions],
+                    float(c.bootstrap_threshold), c.bootstrap_gate == "reliable",
+                    float(c.gate_experience), float(c.gate_error), bool(c.bootstrap_experience),
+                    bool(c.bootstrap_ga), float(c.bootstrap_weight))  # fmt: skip
+        return None
+
+    def _ends(self, s_state: Any) -> np.ndarray:
+        """The actions seen to end a problem from ``s_state`` (the "terminal" reading's mask)."""
+        ends = self._terminal.get(np.asarray(s_state).tobytes())
+        return ends if ends is not None else self._no_ends
 
     def _bootstrap(self, task_state: np.ndarray, s_state: Any) -> None:
         """Lines 8-11: the social predictions become targets for the Task Model, for the
@@ -285,8 +323,10 @@ def _terminal(
     agent: SociallyGuidedAgent, s_state: Any, pred: Prediction, values: np.ndarray, mask: np.ndarray
 ) -> np.ndarray:
     """The reading "terminal": the actions that have ended a problem from this signal."""
-    ends = agent._terminal.get(np.asarray(s_state).tobytes())
-    return mask & ends if ends is not None else np.zeros_like(mask)
+    return mask & agent._ends(s_state)
 
 
 BOOTSTRAP_ACTIONS.update(all=_all, nonnull=_nonnull, terminal=_terminal)
+#: The built-in readings, which ``sgxcs.guided`` compiles (a reading registered over one of
+#: these names goes the general way).
+_BUILT_IN = dict(BOOTSTRAP_ACTIONS)

@@ -248,8 +248,16 @@ def act_step(T, x, t, mna, ca, ga, ua, rng, explore, prev_uids, prev_x, prev_rew
     in [A]-1 with σ-1. [A]-1 is the set formed when its action was chosen, less any member deleted
     since. Returns the action and the uids of [A] (the next step's [A]-1)."""
     P, cover, g, u = columns(T), cover_from(ca), ga_from(ga), update_from(ua)
+    mset = generate_match_set(P, x, t, mna, g.n_actions, cover, g, rng)
+    return act_in(P, mset, t, g, u, rng, explore, prev_uids, prev_x, prev_reward, gamma, prev_ga,
+                  do_as_sub)  # fmt: skip
+
+
+@njit(cache=True)
+def act_in(P, mset, t, g: GAParams, u: UpdateParams, rng, explore, prev_uids, prev_x, prev_reward,
+           gamma, prev_ga, do_as_sub):  # fmt: skip
+    """``act_step`` from GENERATE PREDICTION ARRAY on, for the match set ``mset`` just formed."""
     n_actions = g.n_actions
-    mset = generate_match_set(P, x, t, mna, n_actions, cover, g, rng)
     system, _, support = prediction_array(P, mset, n_actions, False)
     action = select_action(system, support, explore, rng)
     aset = action_set(P, mset, action)
@@ -306,6 +314,16 @@ def update_each(T, x, targets, mask, t, mna, ca, ua, ga, rng, experience, do_as_
     [A](x, a) toward ``targets[a]`` (the whole social bootstrap of Algorithm 1, lines 9-11).
     [M] is generated once, and again only after the population's rows changed."""
     P, cover, u, g = columns(T), cover_from(ca), update_from(ua), ga_from(ga)
+    update_each_in(P, x, targets, mask, t, mna, cover, u, g, rng, experience, do_as_sub, do_ga,
+                   weight)  # fmt: skip
+
+
+@njit(cache=True)
+def update_each_in(P, x, targets, mask, t, mna, cover: CoverParams, u: UpdateParams, g: GAParams,
+                   rng, experience, do_as_sub, do_ga, weight):  # fmt: skip
+    """The body of ``update_each``; returns the last [M](x) it generated and the population's
+    version it was generated at (version -1: none was), so that a step that acts in x next may
+    use it while no row has changed since."""
     version = -1
     mset = np.empty(0, dtype=np.int64)
     for a in range(g.n_actions):
@@ -315,6 +333,7 @@ def update_each(T, x, targets, mask, t, mna, ca, ua, ga, rng, experience, do_as_
                 version = P.meta[META_VERSION]
             update_action_set(P, action_set(P, mset, a), x, targets[a], t, u, g, rng, experience,
                               do_as_sub, do_ga, weight)  # fmt: skip
+    return mset, version
 
 
 @njit(cache=True)

@@ -31,6 +31,7 @@ from .cycle import (
     bits_ok,
 )
 from .files import write_text_atomic
+from .guided import _GUIDED_ACT
 from .ga import (
     ga_array,
     ga_params,
@@ -177,6 +178,46 @@ class XCS(Model):
         )  # fmt: skip
         self._chosen = (x, int(action), uids)
         return int(action)
+
+    def act_guided(
+        self, state: Any, explore: bool, social: XCS, signal: Any, ends: np.ndarray, boot: tuple
+    ) -> tuple[int, int] | None:
+        """Lines 8-13 of Algorithm 1 in one compiled call (``sgxcs.guided``), for a Social Model
+        that is an XCS too: ``social``'s prediction array of the social state ``signal``, the
+        actions the agent's reading selects moved toward their social values (as
+        ``learn_targets``), then ``act``. ``ends``: the actions seen to end a problem from
+        ``signal`` (the "terminal" reading); ``boot``: the agent's reading as (confident,
+        reading code, threshold, gate, gate experience, gate error, experience, ga, weight).
+        Returns (action, actions bootstrapped), exactly what the separate calls give; None
+        (nothing done) where an [A]-1 awaits another state than ``state``: the caller then
+        makes the separate calls, whose order the flush of that [A]-1 depends on."""
+        x = self._state(state)
+        s = social._state(signal)
+        prev = self._pending
+        if prev is not None and prev[3].tobytes() != x.tobytes():
+            return None
+        confident, reading, threshold, gate, gate_exp, gate_err, experience, ga, weight = boot
+        prev_uids, prev_x, prev_r, prev_ga = (
+            (prev[0], prev[1], prev[2], prev[4]) if prev is not None else (_NO_UIDS, x, 0.0, False)
+        )
+        self._pending = None  # as in ``act``
+        self._chosen = None
+        action, uids, n = _GUIDED_ACT.call(
+            self.population.packed, social.population.packed, x, s, self.time, self._mna,
+            self._cover, self._g, self._u, self.rng, bool(explore), prev_uids, prev_x, prev_r,
+            self._gamma, prev_ga, self._do_as_sub, social._micro, confident, reading, threshold,
+            ends, gate, gate_exp, gate_err, experience, self._do_as_sub and experience, ga,
+            weight, REWARD_LIMIT,
+        )  # fmt: skip
+        if n < 0:  # a social value beyond the targets' range: nothing was changed
+            self._pending = prev
+            p = social.predict(s)
+            raise ValueError(
+                f"targets {p.confident.tolist() if confident else p.system.tolist()}: expected "
+                f"finite magnitudes at most {REWARD_LIMIT:g} where the mask is set"
+            )
+        self._chosen = (x, int(action), uids)
+        return int(action), int(n)
 
     def learn(
         self,
