@@ -142,7 +142,9 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._target is None or self._gaze is None:
             raise RuntimeError("call reset() before step()")
-        if not valid_action(action, self.action_space):
+        if not (type(action) is int and 0 <= action <= self.n_buttons) and not valid_action(
+            action, self.action_space
+        ):
             raise ValueError(
                 f"action={action!r} is not in the action space 0..{self.n_buttons} "
                 "(0 = press, i = gaze at button i-1)"

@@ -24,18 +24,18 @@ from .cycle import (
     _LEARN_NOW,
     _NO_UIDS,
     _PREDICT_STATE,
+    _TARGETS_OK,
     _UPDATE_EACH,
     _UPDATE_MEMBERS,
     _UPDATE_PREVIOUS,
-    _TARGETS_OK,
     bits_ok,
 )
 from .files import write_text_atomic
-from .guided import _GUIDED_ACT
 from .ga import (
     ga_array,
     ga_params,
 )
+from .guided import _GUIDED_ACT
 from .population import (
     META_MACRO,
     META_MICRO,
@@ -474,6 +474,11 @@ def warm_up() -> None:
     x.learn(s, 1, 1.0, None, True)  # a fresh [A], updated at once (``learn_now``)
     x.learn_targets(s, np.zeros(2), np.ones(2, dtype=np.bool_), ga=True)
     x.predict(s)
+    social = XCS(3, 2, XCSConfig(N=8), seed=1)
+    signal = np.array([1, 0, 1], dtype=np.int8)
+    social.learn(signal, 0, 1.0, None, True)
+    boot = (True, 0, 1.0, False, 20.0, 10.0, True, False, 1.0)
+    x.act_guided(s, True, social, signal, np.zeros(2, dtype=np.bool_), boot)
 
 
 __all__ = ["XCS", "Rule", "format_rules", "condition_string", "parse_condition", "warm_up"]

@@ -20,6 +20,7 @@ import envs  # noqa: F401  (registers the sgxcs/ environments)
 from envs import BinaryEncoder
 from envs.teacher import BaseTeacher, build_teacher
 from experiments.run.settings import RunSettings
+from experiments.run.stepping import Stepper
 from sgxcs.agent import AgentConfig, SociallyGuidedAgent
 from sgxcs.checks import integer, typed_fields
 from sgxcs.config import XCSConfig
@@ -195,9 +196,18 @@ class Run:
     explore_rng: np.random.Generator | None = None
     #: () -> (macro, micro) of the agent's Task Model (``Model.sizes``), for every Trial
     sizes: Callable[[], tuple[int, int]] = field(init=False, repr=False, compare=False)
+    _stepper: Stepper | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.sizes = self.agent.task_model.sizes  # bound once per run, not once per problem
+
+    @property
+    def step(self) -> Stepper:
+        """``env.step``, past gymnasium's standard wrappers where it may (``Stepper``); made
+        again when ``env`` is replaced (the teaching session wraps it after the build)."""
+        if self._stepper is None or self._stepper.env is not self.env:
+            self._stepper = Stepper(self.env)
+        return self._stepper
 
 
 def state_encoder(env: gym.Env):

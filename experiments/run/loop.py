@@ -27,6 +27,7 @@ def run_problem(
     epsilon-greedy strategy); otherwise every step of an ``explore`` problem is.
     """
     env, agent, teacher, encode = run.env, run.agent, run.teacher, run.encode_state
+    step, act, feedback = run.step, agent.step, agent.feedback
     obs, info = env.reset(seed=run.seeds["env"] if problem == 0 else None)
     optimal_steps = info.get("optimal_steps")
     x = encode(obs)
@@ -39,13 +40,13 @@ def run_problem(
         if hear:
             raw = teacher.signal(obs, contingency_knows=agent.knows(x) if ask else False)
             signal = run.encode_signal(raw) if raw is not None else None
-        action = agent.step(x, signal, explore_step() if explore_step else explore, learn)
-        obs, reward, terminated, truncated, info = env.step(action)
+        action = act(x, signal, explore_step() if explore_step else explore, learn)
+        obs, reward, terminated, truncated, info = step(action)
         reward = bounded_reward(reward, "reward from the env")
         steps += 1
         total += reward
         nx = encode(obs)
-        agent.feedback(reward, nx, bool(terminated), learn, ga=ga)
+        feedback(reward, nx, bool(terminated), learn, ga=ga)
         if terminated or truncated:
             break
         x = nx
