@@ -1,0 +1,156 @@
+"""Where a button-task step's time goes: compiled XCS kernels, the env and its wrappers, the
+encoders, the teacher, the contingency, the agent's and the models' Python, the run loop.
+
+    python benchmarks/step_profile.py                       # XCS, SGXCS, RBXCS, SGXCS-terminal
+    python benchmarks/step_profile.py buttons_sgxcs_terminal --problems 6000 --markdown
+
+Three runs of each config in one process (same config and seed, so the same work): one plain
+(the wall time), one with every compiled entry point timed (their share: each call's
+``perf_counter`` span, call overhead included), one under cProfile, whose self times split the
+rest (the Python) among the parts; cProfile's own cost inflates Python calls, so only the
+*shares* of that split are used, scaled to the plain run's Python time. Times are per step
+(µs) and in seconds per run. Run it on two checkouts (e.g. ``PYTHONPATH=OLD python
+benchmarks/step_profile.py`` from the old checkout) for a before/after table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import sys
+import time
+from pathlib import Path
+
+#: (part, predicate on a cProfile entry's (file, function name)), first match wins.
+PARTS = (
+    ("env (button task + gymnasium wrappers)", lambda f, n: "gymnasium" in f
+     or f.endswith(("envs/buttons.py", "envs/_checks.py", "run/stepping.py"))),
+    ("encoders", lambda f, n: f.endswith("envs/encoding.py")),
+    ("teacher", lambda f, n: f.endswith(("envs/teacher.py", "envs/signals.py"))),
+    ("contingency", lambda f, n: f.endswith("sgxcs/contingency.py")),
+    ("agent (Algorithm 1's Python)", lambda f, n: f.endswith(("sgxcs/agent.py",
+                                                              "sgxcs/protocols.py"))),
+    ("XCS's Python (checks, sets)", lambda f, n: f.endswith(("sgxcs/xcs.py", "sgxcs/checks.py",
+                                                             "sgxcs/cycle.py", "guided.py"))),
+    ("run loop, trials, summary", lambda f, n: "experiments/run/" in f),
+)
+COMPILED = "compiled XCS kernels (numba)"
+OTHER = "numpy and the rest"
+
+
+def _entry_points() -> list:
+    """Every compiled entry point the XCS calls past numba's dispatcher."""
+    from sgxcs import cycle
+
+    found = [v for v in vars(cycle).values() if isinstance(v, cycle._Compiled)]
+    try:
+        from sgxcs import guided
+    except ImportError:  # a checkout without the fused guided step
+        return found
+    return found + [v for v in vars(guided).values() if isinstance(v, cycle._Compiled)]
+
+
+def _run(config: dict, seed: int) -> tuple[float, int]:
+    from experiments.run.build import build
+    from experiments.run.loop import iterate
+
+    run = build(config, seed)
+    start = time.perf_counter()
+    steps = sum(t.steps for t in iterate(run))
+    return time.perf_counter() - start, steps
+
+
+def _timed_compiled(config: dict, seed: int) -> float:
+    """The time spent inside compiled entry points during one run."""
+    spent = [0.0]
+    points = _entry_points()
+    saved = [p.call for p in points]
+    for p, call in zip(points, saved):
+        def timed(*args, call=call):
+            t = time.perf_counter()
+            try:
+                return call(*args)
+            finally:
+                spent[0] += time.perf_counter() - t
+
+        p.call = timed
+    try:
+        _run(config, seed)
+    finally:
+        for p, call in zip(points, saved):
+            p.call = call
+    return spent[0]
+
+
+def _python_shares(config: dict, seed: int) -> dict[str, float]:
+    """Each part's share of the Python self time (compiled entry points excluded)."""
+    prof = cProfile.Profile()
+    prof.enable()
+    _run(config, seed)
+    prof.disable()
+    shares: dict[str, float] = {}
+    for (file, _line, name), (_cc, _nc, tottime, _ct, _callers) in pstats.Stats(
+        prof
+    ).stats.items():  # type: ignore[attr-defined]
+        if name.startswith("<built-in method sgxcs."):
+            continue  # a compiled entry point: timed by _timed_compiled
+        part = next((p for p, match in PARTS if match(file.replace("\\", "/"), name)), OTHER)
+        shares[part] = shares.get(part, 0.0) + tottime
+    total = sum(shares.values()) or 1.0
+    return {k: v / total for k, v in shares.items()}
+
+
+def profile(name: str, problems: int, seed: int) -> dict:
+    from experiments.run import config as cfg
+    from sgxcs.xcs import warm_up
+
+    warm_up()
+    config = cfg.load(name, [f"run.problems={problems}"])
+    _run(cfg.load(name, ["run.problems=20"]), seed + 1)  # every routine loaded first
+    wall, steps = _run(config, seed)
+    compiled = _timed_compiled(config, seed)
+    python = max(wall - compiled, 0.0)
+    shares = _python_shares(config, seed)
+    parts = {COMPILED: compiled}
+    parts.update({p: python * shares.get(p, 0.0) for p, _ in PARTS})
+    parts[OTHER] = python * shares.get(OTHER, 0.0)
+    return {"config": name, "problems": problems, "steps": steps, "wall_s": wall, "parts": parts}
+
+
+def table(results: list[dict]) -> str:
+    head = "| part | " + " | ".join(r["config"] for r in results) + " |"
+    rule = "|---|" + "---|" * len(results)
+    lines = [head, rule]
+    names = [COMPILED, *(p for p, _ in PARTS), OTHER]
+    for part in names:
+        cells = [f"{r['parts'][part] / r['steps'] * 1e6:.1f} µs ({r['parts'][part]:.2f} s)"
+                 for r in results]  # fmt: skip
+        lines.append(f"| {part} | " + " | ".join(cells) + " |")
+    lines.append("| **a step / a run** | " + " | ".join(
+        f"**{r['wall_s'] / r['steps'] * 1e6:.1f} µs ({r['wall_s']:.2f} s, {r['steps']} steps)**"
+        for r in results) + " |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("configs", nargs="*", default=["buttons_xcs", "buttons_sgxcs",
+                                                  "buttons_rbxcs", "buttons_sgxcs_terminal"])
+    p.add_argument("--problems", type=int, default=20000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--markdown", action="store_true", help="print the table only")
+    args = p.parse_args(argv)
+    sys.path.insert(0, str(Path.cwd()))
+    results = [profile(c, args.problems, args.seed) for c in args.configs]
+    if not args.markdown:
+        import sgxcs
+
+        print(f"sgxcs from {Path(sgxcs.__file__).parent}, {args.problems} problems, seed "
+              f"{args.seed}")  # fmt: skip
+    print(table(results))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
