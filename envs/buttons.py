@@ -8,8 +8,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs._checks import check_int, check_render_mode, valid_action
+from envs._checks import check_int, check_probability, check_render_mode, valid_action
 from envs.encoding import SignalEncoder, TaskStateEncoder
+from envs.values import Transitions, build_transitions
 
 PRESS = 0
 REWARD_RIGHT_PRESS = 1000.0
@@ -32,6 +33,14 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
     ``reset()`` without a seed: the buttons stay put for the life of the env, and only a reset
     with a seed lays them out again (identically, for the same seed).
 
+    With ``slip = p > 0`` (not in the paper: its future work's "stochastic case") an action
+    lands on a neighbouring button with probability p: the buttons lie in a row on the table,
+    button ``i``'s neighbours are ``i - 1`` and ``i + 1`` (one of them at either end), and a
+    slip picks one of them uniformly. A gaze at ``b`` then gazes at a neighbour of ``b``; a
+    press presses a neighbour of the gazed button (and is rewarded as that press). The draws
+    (``random()``, then ``integers(len(neighbours))`` on a slip) come from ``self.np_random``;
+    with p = 0 nothing more is drawn, so the problems are those of the slip-free task.
+
     ## Action Space
     ``Discrete(n_buttons + 1)``: 0 = press the gazed button; ``i`` in ``1..n_buttons`` = gaze
     at button ``i - 1`` (0-based). This is the numbering of the paper's Table 2 (action ``i`` =
@@ -46,22 +55,26 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
 
     ## Starting State
     Target and gaze uniform over the buttons. ``reset`` info is ``{"optimal_steps": 1 if gaze
-    == target else 2, "target": t, "gaze": g}``.
+    == target else 2, "target": t, "gaze": g}`` (the fewest steps without slips).
 
     ## Episode End
     Any press terminates the problem. ``step`` info is ``{"success": pressed the target,
-    "target": t, "gaze": g}``. The paper's limit of 10 steps comes from ``gymnasium.make``
+    "target": t, "gaze": g}`` (and ``"slipped"`` when ``slip > 0``). The paper's limit of 10 steps comes from ``gymnasium.make``
     (``max_episode_steps=10`` for ``sgxcs/ButtonPress-v0``).
 
     ## Arguments
     - ``n_buttons``: number of buttons (default 5, the paper's; at least 2).
+    - ``slip``: probability that an action lands on a neighbouring button (default 0).
     - ``render_mode``: None or ``"ansi"`` (one line per button).
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
-    def __init__(self, n_buttons: int = 5, render_mode: str | None = None) -> None:
+    def __init__(
+        self, n_buttons: int = 5, render_mode: str | None = None, slip: float = 0.0
+    ) -> None:
         self.n_buttons = check_int("n_buttons", n_buttons, 2)
+        self.slip = check_probability("slip", slip)
         self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         self.observation_space = spaces.MultiDiscrete([self.n_buttons] * 3)
         self.action_space = spaces.Discrete(self.n_buttons + 1)
@@ -151,6 +164,8 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
             )
         if type(action) is not int:
             action = int(action)
+        if self.slip > 0.0:
+            return self._slippery_step(action)
         if action == PRESS:
             success = self._gaze == self._target
             reward = REWARD_RIGHT_PRESS if success else REWARD_WRONG_PRESS
@@ -160,6 +175,57 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
             success, reward, terminated = False, REWARD_GAZE, False
         info = {"success": success, "target": self._target, "gaze": self._gaze}
         return self._observation(), reward, terminated, False, info
+
+    def _slippery_step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """``step`` with slips: the button aimed at (the gazed one for a press) may be a
+        neighbour of the intended one."""
+        aimed = self._gaze if action == PRESS else action - 1
+        slipped = bool(self.np_random.random() < self.slip)
+        if slipped:
+            near = self.neighbours(aimed)
+            aimed = near[int(self.np_random.integers(len(near)))]
+        if action == PRESS:
+            success = aimed == self._target
+            reward = REWARD_RIGHT_PRESS if success else REWARD_WRONG_PRESS
+            terminated = True
+        else:
+            self._gaze = aimed
+            success, reward, terminated = False, REWARD_GAZE, False
+        info = {"success": success, "target": self._target, "gaze": self._gaze, "slipped": slipped}
+        return self._observation(), reward, terminated, False, info
+
+    def neighbours(self, button: int) -> tuple[int, ...]:
+        """The buttons beside ``button`` in the row: ``button - 1`` and ``button + 1``."""
+        return tuple(b for b in (button - 1, button + 1) if 0 <= b < self.n_buttons)
+
+    # -- the task's model (envs.values) ----------------------------------------------------
+
+    def state_key(self) -> tuple[int, int]:
+        """The current state's key in :meth:`transitions`: (target, gaze)."""
+        return self.target, self.gaze
+
+    def transitions(self) -> Transitions:
+        """Every state (target, gaze), target-major, with each action's outcomes (slips
+        included) and the observation of the current layout; every state is a start."""
+        n = self.n_buttons
+        keys = [(t, g) for t in range(n) for g in range(n)]
+        colours, shapes = self._layout()
+        obs = [np.array((colours[t], shapes[t], g), dtype=np.int64) for t, g in keys]
+        p = self.slip
+
+        def landings(b: int) -> list[tuple[float, int]]:
+            near = self.neighbours(b)
+            out = [(1.0 - p, b)]
+            return out + [(p / len(near), j) for j in near] if p > 0.0 else out
+
+        def outcomes(key: tuple[int, int], action: int) -> list:
+            t, g = key
+            if action == PRESS:
+                return [(q, None, REWARD_RIGHT_PRESS if j == t else REWARD_WRONG_PRESS)
+                        for q, j in landings(g)]  # fmt: skip
+            return [(q, (t, j), REWARD_GAZE) for q, j in landings(action - 1)]
+
+        return build_transitions(keys, obs, keys, n + 1, outcomes)
 
     def render(self) -> str | None:
         if self.render_mode != "ansi":

@@ -26,9 +26,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from envs._checks import check_bool, check_render_mode, valid_action
+from envs._checks import check_bool, check_probability, check_render_mode, valid_action
 from envs.encoding import BinaryEncoder
 from envs.grid import Cell, Grid
+from envs.values import Transitions, build_transitions
 
 FOOD_REWARD = 1000.0
 
@@ -133,6 +134,13 @@ class MazeEnv(gym.Env[np.ndarray, np.int64]):
     obstacle (or off the edge of a non-toroidal grid) leaves it where it is. The named
     layouts are in :data:`LAYOUTS`; Woods1 and Woods2 are tori, the walled mazes are not.
 
+    With ``slip = p > 0`` (the "slippery" grid worlds of the RL literature, e.g. Gymnasium's
+    FrozenLake, with 8 moves) a move lands on a neighbouring cell with probability p: one of
+    the two cells beside the intended one among the animat's 8 neighbours, i.e. the move
+    turned 45 degrees left or right (N slips to NW or NE), picked uniformly. A slipped move is
+    blocked by obstacles as any move. The draws (``random()``, then ``integers(2)`` on a slip)
+    come from ``self.np_random``; with p = 0 nothing more is drawn.
+
     ## Action Space
     ``Discrete(8)``: move to the neighbour N, NE, E, SE, S, SW, W, NW (0..7).
 
@@ -156,7 +164,8 @@ class MazeEnv(gym.Env[np.ndarray, np.int64]):
     layout is toroidal).
 
     ## Episode End
-    Terminates when the animat reaches food (``step`` info ``{"success": True}``). The time
+    Terminates when the animat reaches food (``step`` info ``{"success": True}``; with
+    ``slip > 0`` it also has ``"slipped"``). The time
     limit (50 steps for the registered ids) comes from ``gymnasium.make``'s ``TimeLimit``.
 
     ## Arguments
@@ -165,6 +174,7 @@ class MazeEnv(gym.Env[np.ndarray, np.int64]):
     - ``toroidal``: wrap at the edges; None takes the layout's default (:data:`TOROIDAL`;
       False for a custom layout).
     - ``render_mode``: None or ``"ansi"`` (the grid with the animat as ``*``).
+    - ``slip``: probability that a move lands on a neighbouring cell (default 0).
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
@@ -174,7 +184,9 @@ class MazeEnv(gym.Env[np.ndarray, np.int64]):
         layout: str | Sequence[str] = "Maze4",
         toroidal: bool | None = None,
         render_mode: str | None = None,
+        slip: float = 0.0,
     ) -> None:
+        self.slip = check_probability("slip", slip)
         if isinstance(layout, str):
             if layout not in LAYOUTS:
                 raise ValueError(
@@ -272,11 +284,51 @@ class MazeEnv(gym.Env[np.ndarray, np.int64]):
             raise RuntimeError("call reset() before step()")
         if not valid_action(action, self.action_space):
             raise ValueError(f"action={action!r} is not in the action space 0..7")
-        self._position = self._moves[self._position][int(action)]
+        action = int(action)
+        if self.slip > 0.0:
+            return self._slippery_step(action)
+        self._position = self._moves[self._position][action]
         success = self._position in self._food
         reward = FOOD_REWARD if success else 0.0
         obs = self._observations[self._position].copy()
         return obs, reward, success, False, {"success": success}
+
+    def _slippery_step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """``step`` with slips: the move may turn 45 degrees left or right."""
+        slipped = bool(self.np_random.random() < self.slip)
+        if slipped:
+            action = (action + (1 if self.np_random.integers(2) else -1)) % 8
+        self._position = self._moves[self._position][action]
+        success = self._position in self._food
+        reward = FOOD_REWARD if success else 0.0
+        obs = self._observations[self._position].copy()
+        return obs, reward, success, False, {"success": success, "slipped": slipped}
+
+    # -- the task's model (envs.values) ----------------------------------------------------
+
+    def state_key(self) -> Cell:
+        """The current state's key in :meth:`transitions`: the animat's cell."""
+        return self.position
+
+    def transitions(self) -> Transitions:
+        """Every empty cell (row-major) with each move's outcomes (slips included); reaching
+        food is terminal, with its reward. Every empty cell is a start."""
+        cells = self.grid.empty_cells
+        p = self.slip
+
+        def outcomes(cell: Cell, action: int) -> list:
+            turns = [(1.0 - p, action)]
+            if p > 0.0:
+                turns += [(p / 2, (action - 1) % 8), (p / 2, (action + 1) % 8)]
+            out = []
+            for q, a in turns:
+                to = self._moves[cell][a]
+                food = to in self._food
+                out.append((q, None if food else to, FOOD_REWARD if food else 0.0))
+            return out
+
+        obs = [self._observations[c] for c in cells]
+        return build_transitions(cells, obs, cells, 8, outcomes)
 
     def render(self) -> str | None:
         if self.render_mode != "ansi":

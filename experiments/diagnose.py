@@ -30,6 +30,7 @@ import numpy as np
 from experiments.run.build import Run, build
 from experiments.run.loop import iterate
 from experiments.run.metrics import convergence_problem
+from envs.values import solve
 from experiments.run.trials import Trial
 from sgxcs.files import write_text_atomic
 
@@ -51,38 +52,21 @@ class ButtonTask:
     qstar: np.ndarray  # [n_states, n_actions]
     reward: np.ndarray  # [n_states, n_actions] immediate reward
     group: np.ndarray  # [n_states, n_actions] index into GROUPS
+    optimal: np.ndarray  # [n_states, n_actions] bool: Q*(s, a) is the state's max
 
 
-def button_task(env: Any, gamma: float, sweeps: int = 200) -> ButtonTask:
-    """Reachable states and Q* of a (reset) ButtonPressEnv by value iteration over its own
-    ``step``: a copy of the env is put in each state and stepped with each action."""
-    import copy
-
+def button_task(env: Any, gamma: float) -> ButtonTask:
+    """Reachable states and Q* of a (reset) ButtonPressEnv, by value iteration over the env's
+    own transitions (``envs.values.solve``)."""
+    values = solve(env, gamma)
     task = env.unwrapped
-    n, n_actions = task.n_buttons, task.action_space.n
-    colours, shapes = task.colours, task.shapes
-    index = {(t, g): k for k, (t, g) in enumerate((t, g) for t in range(n) for g in range(n))}
-    n_states = len(index)
-    nxt = np.full((n_states, n_actions), -1)
-    reward = np.zeros((n_states, n_actions))
-    group = np.zeros((n_states, n_actions), dtype=np.int64)
-    probe = copy.deepcopy(task)
-    for (t, g), k in index.items():
-        for a in range(n_actions):
-            probe._target, probe._gaze = t, g
-            _, r, terminated, _, info = probe.step(a)
-            reward[k, a] = r
-            if not terminated:
-                nxt[k, a] = index[(t, int(info["gaze"]))]
-            group[k, a] = 0 if a == 0 else (1 if a - 1 == t else 2)
-    q = np.zeros((n_states, n_actions))
-    for _ in range(sweeps):
-        v = q.max(axis=1)
-        q = reward + np.where(nxt >= 0, gamma * v[np.maximum(nxt, 0)], 0.0)
-    targets = np.array([t for (t, _g) in index])
-    gazes = np.array([g for (_t, g) in index])
-    states = np.stack([colours[targets], shapes[targets], gazes], axis=1)
-    return ButtonTask(states, targets, gazes, q, reward, group)
+    n_actions = task.action_space.n
+    targets = np.array([t for (t, _g) in values.transitions.states])
+    gazes = np.array([g for (_t, g) in values.transitions.states])
+    actions = np.arange(n_actions)[None, :]
+    group = np.where(actions == 0, 0, np.where(actions - 1 == targets[:, None], 1, 2))
+    states = np.stack(values.transitions.observations)
+    return ButtonTask(states, targets, gazes, values.q, values.reward, group, values.optimal)
 
 
 class Prober:
@@ -95,7 +79,7 @@ class Prober:
         self.run = run
         self.task = button_task(env, gamma)
         self.x = [run.encode_state(s) for s in self.task.states]
-        self.optimal = np.isclose(self.task.qstar, self.task.qstar.max(axis=1, keepdims=True))
+        self.optimal = self.task.optimal
         self.social: list[tuple[Any, np.ndarray, np.ndarray]] = []
         teacher = run.teacher
         if run.agent.social_model is not None and hasattr(teacher, "correct_signal"):
