@@ -10,7 +10,7 @@ from gymnasium import spaces
 
 from envs._checks import check_int, check_probability, check_render_mode, valid_action
 from envs.encoding import SignalEncoder, TaskStateEncoder
-from envs.values import Transitions, build_transitions
+from envs.values import Transitions, build_transitions, policy_return, solve
 
 PRESS = 0
 REWARD_RIGHT_PRESS = 1000.0
@@ -199,6 +199,15 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
         return tuple(b for b in (button - 1, button + 1) if 0 <= b < self.n_buttons)
 
     # -- the task's model (envs.values) ----------------------------------------------------
+
+    @property
+    def mean_optimal_reward(self) -> float:
+        """The optimal policy's expected reward per problem over the uniform starts: 1000
+        without slips; with slips a press may land on a neighbour, so less (the greedy policy
+        of Q* with the paper's discount 0.7, ``envs.values.policy_return``)."""
+        if self.slip == 0.0:
+            return REWARD_RIGHT_PRESS
+        return float(np.mean(policy_return(solve(self, 0.7))))
 
     def state_key(self) -> tuple[int, int]:
         """The current state's key in :meth:`transitions`: (target, gaze)."""

@@ -29,7 +29,7 @@ from gymnasium import spaces
 from envs._checks import check_bool, check_probability, check_render_mode, valid_action
 from envs.encoding import BinaryEncoder
 from envs.grid import Cell, Grid
-from envs.values import Transitions, build_transitions
+from envs.values import Transitions, build_transitions, fewest_expected_steps
 
 FOOD_REWARD = 1000.0
 
@@ -238,7 +238,11 @@ class MazeEnv(gym.Env[np.ndarray, np.int64]):
 
     @property
     def mean_optimal_steps(self) -> float:
-        """Mean over all empty start cells of the fewest moves to food."""
+        """Mean over all empty start cells of the fewest moves to food; with ``slip > 0`` the
+        fewest *expected* moves (``envs.values.fewest_expected_steps``: the best policy's mean
+        steps under slips, the optimum of a run's mean steps)."""
+        if self.slip > 0.0:
+            return float(np.mean(fewest_expected_steps(self.transitions())))
         return float(np.mean([self.grid.distances[c] for c in self.grid.empty_cells]))
 
     def optimal_steps_from(self, cell: Cell) -> int:

@@ -180,3 +180,48 @@ def build_transitions(
             row.append(tuple((p, j, r) for (j, r), p in merged.items()))
         rows.append(tuple(row))
     return Transitions(states, tuple(observations), tuple(index[s] for s in starts), tuple(rows))
+
+
+def fewest_expected_steps(t: Transitions, *, tol: float = 1e-12, max_sweeps: int = 100_000
+                          ) -> np.ndarray:  # fmt: skip
+    """[n_states] the fewest expected steps to the end of the problem from each state,
+    ``E(s) = min_a (1 + sum_o p_o E(s'_o))`` with ``E = 0`` past a terminal outcome (a
+    stochastic shortest path, by value iteration from 0). Without slips it is the BFS distance
+    to the goal; with slips, the mean steps of the best policy, the optimum a run's mean
+    steps can reach (every terminal outcome of a Woods/Maze task is food)."""
+    n, n_actions = len(t.states), t.n_actions
+    cell, prob, nxt = [], [], []
+    for i, row in enumerate(t.outcomes):
+        for a, outs in enumerate(row):
+            for p, j, _r in outs:
+                if j != TERMINAL:
+                    cell.append(i * n_actions + a)
+                    prob.append(p)
+                    nxt.append(j)
+    cell_a, prob_a, nxt_a = np.asarray(cell, dtype=np.int64), np.asarray(prob), np.asarray(nxt)
+    e = np.zeros(n)
+    for _ in range(max_sweeps):
+        go = np.bincount(cell_a, weights=prob_a * e[nxt_a], minlength=n * n_actions)
+        new = (1.0 + go.reshape(n, n_actions)).min(axis=1)
+        done = float(np.max(np.abs(new - e))) <= tol * max(float(new.max()), 1.0)
+        e = new
+        if done:
+            return e
+    raise RuntimeError(f"expected steps did not converge in {max_sweeps} sweeps")
+
+
+def policy_return(values: Values, *, tol: float = 1e-12, max_sweeps: int = 100_000) -> np.ndarray:
+    """[n_states] the expected undiscounted total reward of the greedy policy of Q* (its first
+    optimal action in each state) until the problem ends (the policy must end it surely)."""
+    t = values.transitions
+    act = values.optimal.argmax(axis=1)
+    g = np.zeros(len(t.states))
+    for _ in range(max_sweeps):
+        new = np.array([sum(p * (r + (g[j] if j != TERMINAL else 0.0))
+                            for p, j, r in t.outcomes[i][act[i]])
+                        for i in range(len(t.states))])  # fmt: skip
+        done = float(np.max(np.abs(new - g))) <= tol * max(float(np.max(np.abs(new))), 1.0)
+        g = new
+        if done:
+            return g
+    raise RuntimeError(f"the greedy policy's return did not converge in {max_sweeps} sweeps")

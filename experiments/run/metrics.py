@@ -5,6 +5,18 @@ one streak, the one convergence criterion and the one "final", each defined here
   (``first_streak``). Convergence (``convergence_problem``) is the problem, counting every
   problem, at which that happens; the multiplexer benchmark's "explore problems until 1000
   exploit problems in a row correct" is the same streak counted in learning problems.
+- The optimum (``explore_problems_to_optimum``), the sparse-reward tasks' figure (Woods/Maze,
+  where a problem's steps depend on its start): the explore problems done when the mean steps
+  of the last ``OPTIMUM_WINDOW`` (200) exploit problems came within ``OPTIMUM_RTOL`` (10%) of
+  the task's optimum (the env's ``mean_optimal_steps``: 4.61 Maze5, 5.19 Maze6, 1.69 Woods2)
+  and stayed there to the end of the run. 200 problems and 10%: the optimal policy's own mean
+  over 200 random starts has a standard deviation of 2.6% (Maze5) to 1.9% (Woods2) of the
+  optimum, so 10% is 3.8 to 5 of them: a policy that keeps it is optimal or nearly, and the
+  luck of the starts does not make an optimal one fail. Where slips make a problem's fewest
+  steps a matter of luck, the same figure is the criterion: the optimum is then the fewest
+  *expected* steps (``envs.values.fewest_expected_steps``), and for the button task, whose
+  wrong press ends a problem early, the mean reward against the optimal policy's expected
+  reward (``ButtonPressEnv.mean_optimal_reward``, ``key="reward"``, ``higher=True``).
 - "Final" (``final``): a run's final value of a per-problem figure (steps, reward, optimal) is
   its mean over the last ``run.window`` test problems: the span the convergence criterion
   judges, the run's own setting (recorded in its config), so a run that converged at its end
@@ -63,6 +75,38 @@ def explore_problems_to_streak(trials: Sequence[dict[str, Any]], window: int = 1
     return None if at is None else at[1] + 1 - at[0]  # the problems before, less the tests
 
 
+#: The optimum headline's window (exploit problems) and relative tolerance (module doc).
+OPTIMUM_WINDOW = 200
+OPTIMUM_RTOL = 0.10
+
+
+def explore_problems_to_optimum(
+    trials: Sequence[dict[str, Any]],
+    optimum: float,
+    window: int = OPTIMUM_WINDOW,
+    rtol: float = OPTIMUM_RTOL,
+    *,
+    key: str = "steps",
+    higher: bool = False,
+) -> int | None:
+    """Explore problems done when the mean ``key`` of the last ``window`` exploit problems
+    reached ``optimum`` within ``rtol`` (at most ``optimum * (1 + rtol)`` steps; with
+    ``higher``, at least ``optimum - rtol * |optimum|``) and kept it to the end of the run;
+    None when the last window is not within it (or the run has fewer test problems)."""
+    test = exploit_rows(trials)
+    values = np.asarray([float(t[key]) for t in test], dtype=float)
+    if values.size < window:
+        return None
+    means = np.convolve(values, np.ones(window) / window, mode="valid")  # ends at window-1..
+    bound = optimum - rtol * abs(optimum) if higher else optimum + rtol * abs(optimum)
+    ok = means >= bound - 1e-9 if higher else means <= bound + 1e-9
+    if not ok[-1]:
+        return None
+    bad = np.flatnonzero(~ok)
+    k = (int(bad[-1]) + 1 if bad.size else 0) + window - 1  # the exploit row it was reached at
+    return int(test[k]["problem"]) + 1 - (k + 1)  # the problems before, less the tests
+
+
 def final(trials: Sequence[dict[str, Any]], key: str, window: int) -> float | None:
     """A run's final ``key``: its mean over the last ``window`` test problems (``run.window``;
     see the module doc); None without test problems."""
@@ -75,9 +119,20 @@ def final_of(values: Sequence[float], window: int) -> float | None:
     return float(np.mean(last)) if last.size else None
 
 
-def headline(kind: str, trials: Sequence[dict[str, Any]], window: int, N: int | None) -> dict:
+def headline(
+    kind: str,
+    trials: Sequence[dict[str, Any]],
+    window: int,
+    N: int | None,
+    *,
+    optimal_steps: float | None = None,
+    optimal_reward: float | None = None,
+) -> dict:
     """The run's headline figures: the benchmark's (``mux``, ``maze``: over the last
-    ``BENCHMARK_WINDOW`` exploit problems) or the study's (``convergence``: with ``window``)."""
+    ``BENCHMARK_WINDOW`` exploit problems) or the study's (``convergence``: with ``window``).
+    Given the task's ``optimal_steps`` (the env's ``mean_optimal_steps``), ``maze`` adds the
+    optimum figure; given ``optimal_reward`` (a slippery button task's), ``convergence`` adds
+    the optimum figure on the mean reward (the module doc)."""
     last = trials[-1] if trials else {}
     out: dict[str, Any] = {
         "final_macro": int(last.get("macro", 0)),
@@ -92,8 +147,16 @@ def headline(kind: str, trials: Sequence[dict[str, Any]], window: int, N: int | 
     elif kind == "maze":
         out["mean_steps_last_1000_exploit"] = final(trials, "steps", n)
         out["optimal_fraction_last_1000_exploit"] = final(trials, "optimal", n)
+        if optimal_steps is not None:
+            out["optimum_steps"] = optimal_steps
+            out["explore_problems_to_optimum"] = explore_problems_to_optimum(trials, optimal_steps)
     else:
         out["window"] = window
         out["problems_to_convergence"] = convergence_problem(trials, window)
         out["final_steps"] = final(trials, "steps", window)
+        if optimal_reward is not None:
+            out["optimum_reward"] = optimal_reward
+            out["explore_problems_to_optimum"] = explore_problems_to_optimum(
+                trials, optimal_reward, key="reward", higher=True
+            )
     return out
