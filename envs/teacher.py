@@ -350,6 +350,7 @@ TEACHERS: dict[str, str] = {
     "task_state": "envs.teacher:task_state_teacher",
     "silent": "envs.teacher:silent_teacher",
     "recorded": "envs.teacher:recorded_teacher",
+    "oracle": "envs.oracle:oracle_teacher",
 }
 
 
