@@ -59,8 +59,8 @@ class ButtonPressEnv(gym.Env[np.ndarray, np.int64]):
 
     ## Episode End
     Any press terminates the problem. ``step`` info is ``{"success": pressed the target,
-    "target": t, "gaze": g}`` (and ``"slipped"`` when ``slip > 0``). The paper's limit of 10 steps comes from ``gymnasium.make``
-    (``max_episode_steps=10`` for ``sgxcs/ButtonPress-v0``).
+    "target": t, "gaze": g}`` (and ``"slipped"`` when ``slip > 0``). The paper's limit of 10
+    steps comes from ``gymnasium.make`` (``max_episode_steps=10`` for ``sgxcs/ButtonPress-v0``).
 
     ## Arguments
     - ``n_buttons``: number of buttons (default 5, the paper's; at least 2).

@@ -59,8 +59,10 @@ class OracleSignalEncoder(SignalEncoder):
     def __call__(self, signal: Signal) -> np.ndarray:
         bits = self._cache.get(signal) if type(signal) is Signal else None
         if bits is None:
-            if not isinstance(signal, Signal) or signal.head not in self.heads or not (
-                0 <= signal.pointing < self.n_buttons
+            if (
+                not isinstance(signal, Signal)
+                or signal.head not in self.heads
+                or not (0 <= signal.pointing < self.n_buttons)
             ):
                 raise ValueError(
                     f"signal={signal!r}: expected Signal(head in {self.heads}, pointing in "

@@ -57,8 +57,10 @@ class Transitions:
         for i, row in enumerate(self.outcomes):
             for a, outs in enumerate(row):
                 total = sum(p for p, _, _ in outs)
-                if not outs or abs(total - 1.0) > 1e-9 or any(
-                    not TERMINAL <= j < n for _, j, _ in outs
+                if (
+                    not outs
+                    or abs(total - 1.0) > 1e-9
+                    or any(not TERMINAL <= j < n for _, j, _ in outs)
                 ):
                     raise ValueError(
                         f"state {self.states[i]!r} action {a}: outcomes {outs!r}; expected "
@@ -104,9 +106,7 @@ class Values:
             raise ValueError(f"state {key!r} is not a reachable state of this task") from None
 
 
-def solve(
-    env: Any, gamma: float, *, tol: float = 1e-12, max_sweeps: int = 100_000
-) -> Values:
+def solve(env: Any, gamma: float, *, tol: float = 1e-12, max_sweeps: int = 100_000) -> Values:
     """Q* of ``env`` (wrapped or not, reset) with discount ``gamma``, by value iteration over
     ``env.unwrapped.transitions()`` until no value moves by more than ``tol`` (relative to the
     largest |Q|): deterministic tasks reach the exact fixed point in as many sweeps as their
@@ -140,7 +140,8 @@ def solve_transitions(
     reward = np.bincount(cell_a, weights=prob_a * rew_a, minlength=size).reshape(n, n_actions)
     q = np.zeros((n, n_actions))
     sweeps = 0
-    for sweeps in range(1, max_sweeps + 1):
+    while True:
+        sweeps += 1
         v = q.max(axis=1)
         backed = prob_a * (rew_a + np.where(live, gamma * v[safe], 0.0))
         new = np.bincount(cell_a, weights=backed, minlength=size).reshape(n, n_actions)
@@ -148,8 +149,8 @@ def solve_transitions(
         q = new
         if delta <= tol * max(float(np.max(np.abs(q))), 1.0):
             break
-    else:
-        raise RuntimeError(f"value iteration did not converge in {max_sweeps} sweeps")
+        if sweeps >= max_sweeps:
+            raise RuntimeError(f"value iteration did not converge in {max_sweeps} sweeps")
     index = {key: i for i, key in enumerate(t.states)}
     if len(index) != n:
         raise ValueError("Transitions.states has duplicate keys; expected one key per state")

@@ -25,7 +25,9 @@ def test_reached_and_kept_counts_the_explore_problems_before():
 
 def test_a_relapse_moves_it_and_an_unfinished_one_is_none():
     steps = [10] * 100 + [4] * 200 + [10] * 20 + [4] * 200
-    assert explore_problems_to_optimum(trials(steps), 4.0, window=50) == 367  # the window ending at 366 holds 3 of the 20 tens
+    assert (
+        explore_problems_to_optimum(trials(steps), 4.0, window=50) == 367
+    )  # the window ending at 366 holds 3 of the 20 tens
     assert explore_problems_to_optimum(trials([4] * 200 + [10] * 50), 4.0, window=50) is None
     assert explore_problems_to_optimum(trials([4] * 10), 4.0, window=50) is None
 

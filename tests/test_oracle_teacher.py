@@ -4,7 +4,6 @@ paper's teacher's options on it, its refusals, and its runs' determinism."""
 from __future__ import annotations
 
 import gymnasium as gym
-import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers the sgxcs/ envs)
@@ -124,8 +123,11 @@ def test_registered_and_bad_options_refused_by_name():
 
 @pytest.mark.parametrize(
     "override, named",
-    [("teacher.gamma=1.5", "gamma"), ("teacher.foo=1", "foo"),
-     ("teacher.consistency=-1", "consistency")],  # fmt: skip
+    [
+        ("teacher.gamma=1.5", "gamma"),
+        ("teacher.foo=1", "foo"),
+        ("teacher.consistency=-1", "consistency"),
+    ],  # fmt: skip
 )
 def test_cli_refuses_bad_oracle_options_with_exit_2(tmp_path, capsys, override, named):
     out = tmp_path / "out"

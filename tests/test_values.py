@@ -77,7 +77,9 @@ def test_button_task_q_star_by_hand():
     on, off = v.index[(t, t)], v.index[(t, 0)]
     assert v.q[on, 0] == 1000.0 and v.q[off, 0] == -1000.0
     assert v.q[off, 1 + t] == 700.0  # gaze at the target, then press
-    assert v.q[off, 1 + 2] == pytest.approx(490.0, rel=1e-12)  # gaze elsewhere, then at the target, then press
+    assert v.q[off, 1 + 2] == pytest.approx(
+        490.0, rel=1e-12
+    )  # gaze elsewhere, then at the target, then press
     assert v.optimal[off].tolist() == [False, False, True, False]
     obs = v.transitions.observations[on]
     assert obs.tolist() == [env.colours[t], env.shapes[t], t]
@@ -93,7 +95,10 @@ def test_button_task_with_slips_by_hand():
     # at an end button (0) the only neighbour is 1
     assert v.q[v.index[(0, 0)], 0] == pytest.approx(400.0)
     out = dict(((j, r), p) for p, j, r in v.transitions.outcomes[v.index[(1, 0)]][1 + 0])
-    assert out == {(v.index[(1, 0)], 0.0): pytest.approx(0.7), (v.index[(1, 1)], 0.0): pytest.approx(0.3)}
+    assert out == {
+        (v.index[(1, 0)], 0.0): pytest.approx(0.7),
+        (v.index[(1, 1)], 0.0): pytest.approx(0.3),
+    }
 
 
 def test_bad_transitions_and_gamma_refused():
