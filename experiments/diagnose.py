@@ -27,10 +27,10 @@ from typing import Any
 
 import numpy as np
 
+from envs.values import solve
 from experiments.run.build import Run, build
 from experiments.run.loop import iterate
 from experiments.run.metrics import convergence_problem
-from envs.values import solve
 from experiments.run.trials import Trial
 from sgxcs.files import write_text_atomic
 
