@@ -21,7 +21,7 @@ from sgxcs.protocols import Contingency
 
 def test_the_config_accepts_exactly_the_registered_teacher_kinds():
     assert cfg.TEACHER_KINDS == ("none", *teachers.TEACHERS)
-    assert set(teachers.TEACHERS) == {"paper", "task_state", "silent", "recorded"}
+    assert set(teachers.TEACHERS) == {"paper", "task_state", "silent", "recorded", "oracle"}
 
 
 def test_a_registered_kind_is_one_line(monkeypatch):
