@@ -5,7 +5,9 @@ Bit layouts (``N`` buttons):
 - task state (colour, shape, gaze): ``3N`` bits, one-hot colour, one-hot shape, one-hot gaze;
 - signal (head, pointing): ``2 + N`` bits, head movement first (nod ``10``, shake ``01``),
   then one-hot pointing. This is the layout of the paper's Table 2, where a condition
-  ``1#.....`` with action 0 (press) predicts +1000 and ``0#.....`` predicts -1000.
+  ``1#.....`` with action 0 (press) predicts +1000 and ``0#.....`` predicts -1000. A teacher
+  with synonyms (``envs.noise``) has two more head codes: its layout is ``4 + N`` bits, one-hot
+  over (nod, shake, thumb up, thumb down), then the pointing (``SignalEncoder(heads=ALL_HEADS)``).
 
 :class:`TaskStateEncoder`, :class:`SignalEncoder` and :class:`BinaryEncoder` share a tiny
 interface: ``n_bits`` and ``__call__(x) -> np.ndarray``, so callers can treat them uniformly.
@@ -18,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from envs._checks import check_int
-from envs.signals import NOD, SHAKE, Signal
+from envs.signals import HEADS, NOD, SHAKE, Signal
 
 HEAD_BITS: dict[str, tuple[int, int]] = {NOD: (1, 0), SHAKE: (0, 1)}
 
@@ -68,30 +70,37 @@ def decode_task_state(bits: Sequence[int] | np.ndarray, n_buttons: int) -> tuple
     return c, s, g
 
 
-def encode_signal(signal: Signal, n_buttons: int) -> np.ndarray:
-    """``Signal(head, pointing)`` -> ``2 + N`` bits: nod ``10`` / shake ``01``, one-hot pointing."""
+def encode_signal(signal: Signal, n_buttons: int, heads: tuple[str, ...] = HEADS) -> np.ndarray:
+    """``Signal(head, pointing)`` -> ``len(heads) + N`` bits: the head one-hot over ``heads``
+    (the paper's: nod ``10`` / shake ``01``), then one-hot pointing."""
     n = _check_n_buttons(n_buttons)
     if not isinstance(signal, Signal):
         raise ValueError(f"signal={signal!r} is not a Signal; expected Signal(head, pointing)")
     if signal.pointing >= n:
         raise ValueError(f"signal pointing={signal.pointing} is out of range; expected 0..{n - 1}")
-    bits = np.zeros(2 + n, dtype=np.int8)
-    bits[:2] = HEAD_BITS[signal.head]
-    bits[2 + signal.pointing] = 1
+    if signal.head not in heads:
+        raise ValueError(f"signal head={signal.head!r} has no bits in this layout; expected one "
+                         f"of {heads}")  # fmt: skip
+    k = len(heads)
+    bits = np.zeros(k + n, dtype=np.int8)
+    bits[heads.index(signal.head)] = 1
+    bits[k + signal.pointing] = 1
     return bits
 
 
-def decode_signal(bits: Sequence[int] | np.ndarray, n_buttons: int) -> Signal:
+def decode_signal(
+    bits: Sequence[int] | np.ndarray, n_buttons: int, heads: tuple[str, ...] = HEADS
+) -> Signal:
     """Inverse of :func:`encode_signal`."""
     n = _check_n_buttons(n_buttons)
-    arr = _bit_vector(bits, 2 + n, "signal")
-    head = tuple(int(b) for b in arr[:2])
-    for name, code in HEAD_BITS.items():
-        if head == code:
-            return Signal(name, _one_hot_index(arr[2:], "pointing"))
-    raise ValueError(
-        f"head bits {list(head)} are not valid; expected [1, 0] (nod) or [0, 1] (shake)"
-    )
+    k = len(heads)
+    arr = _bit_vector(bits, k + n, "signal")
+    head = tuple(int(b) for b in arr[:k])
+    for i, name in enumerate(heads):
+        if head == tuple(int(j == i) for j in range(k)):
+            return Signal(name, _one_hot_index(arr[k:], "pointing"))
+    codes = " or ".join(f"{[int(j == i) for j in range(k)]} ({h})" for i, h in enumerate(heads))
+    raise ValueError(f"head bits {list(head)} are not valid; expected {codes}")
 
 
 _INT64 = np.dtype(np.int64)
@@ -125,23 +134,29 @@ class TaskStateEncoder:
 
 class SignalEncoder:
     """Encodes a :class:`Signal` as ``2 + N`` bits (Table 2's layout), each signal once: the
-    same signal gives the same array, which callers must not write into."""
+    same signal gives the same array, which callers must not write into. ``heads``: the head
+    codes of the layout (default the paper's two; ``ALL_HEADS`` for a teacher with synonyms:
+    ``4 + N`` bits)."""
 
-    def __init__(self, n_buttons: int = 5) -> None:
+    def __init__(self, n_buttons: int = 5, heads: tuple[str, ...] = HEADS) -> None:
         self.n_buttons = _check_n_buttons(n_buttons)
-        self.n_bits = 2 + self.n_buttons
+        self.heads = tuple(heads)
+        if len(set(self.heads)) != len(self.heads) or not set(HEADS) <= set(self.heads):
+            raise ValueError(f"heads={heads!r}: expected distinct head codes, nod and shake "
+                             "among them")  # fmt: skip
+        self.n_bits = len(self.heads) + self.n_buttons
         self._cache: dict[Signal, np.ndarray] = {}
 
     def __call__(self, signal: Signal) -> np.ndarray:
         bits = self._cache.get(signal) if type(signal) is Signal else None
         if bits is None:
-            bits = encode_signal(signal, self.n_buttons)
+            bits = encode_signal(signal, self.n_buttons, self.heads)
             if type(signal) is Signal:
                 self._cache[signal] = bits
         return bits
 
     def decode(self, bits: Sequence[int] | np.ndarray) -> Signal:
-        return decode_signal(bits, self.n_buttons)
+        return decode_signal(bits, self.n_buttons, self.heads)
 
 
 _INT8 = np.dtype(np.int8)

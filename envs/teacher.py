@@ -2,7 +2,9 @@
 
 A teacher looks at the button task's state (colour, shape, gaze) and may answer with a
 :class:`~envs.signals.Signal`. Three kinds share one interface (``signal``, ``signals_given``,
-``reset_budget``), each registered in :data:`TEACHERS` under the name a config's
+``reset_budget``; a teacher whose signals depend on the problem, as ``envs.noise``'s meaning
+switch and delay do, also has ``new_problem(problem)``, which the runner calls before each
+learning problem), each registered in :data:`TEACHERS` under the name a config's
 ``[teacher] kind`` gives:
 
 - :class:`Teacher`: the simulated human of the paper, with options beyond it (engagement,
@@ -24,6 +26,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from envs._checks import check_bool, check_int, check_probability
+from envs.noise import NOISE_OPTIONS, NoiseOptions, wrap
 from envs.recording import SignalRecord, log_path, read_signal_log
 from envs.signals import NOD, SHAKE, Signal
 
@@ -321,7 +324,9 @@ def paper_teacher(env: Any, options: dict[str, Any], seed: int, encode_state: An
     ]
     unknown = sorted(set(options) - set(allowed))
     if unknown:
-        raise ValueError(f"unknown teacher option(s) {unknown}; expected some of {allowed}")
+        raise ValueError(
+            f"unknown teacher option(s) {unknown}; expected some of {allowed + list(NOISE_OPTIONS)}"
+        )
     return Teacher.for_env(env, seed=seed, **options), env.unwrapped.signal_encoder()
 
 
@@ -357,9 +362,17 @@ TEACHERS: dict[str, str] = {
 def build_teacher(
     kind: str, env: Any, options: dict[str, Any], seed: int, encode_state: Any
 ) -> tuple[BaseTeacher, Any]:
-    """The teacher of kind ``kind`` (see :data:`TEACHERS`) and its signal encoder."""
+    """The teacher of kind ``kind`` (see :data:`TEACHERS`) and its signal encoder.
+
+    The literature's options (:data:`envs.noise.NOISE_OPTIONS`: mistakes, skips, myopia, a
+    delay, positive bias, a meaning switch, synonyms, confusion) are taken out of ``options``
+    and checked first; the kind's builder gets the rest, and the options that are on are laid
+    over its teacher (``envs.noise.wrap``; none on: the kind's teacher as it is)."""
     if kind not in TEACHERS:
         raise ValueError(f"teacher.kind={kind!r}: expected one of {['none', *TEACHERS]}")
+    options = dict(options)
+    noise = NoiseOptions.take(options)
     module, func = TEACHERS[kind].split(":")
     builder: TeacherBuilder = getattr(importlib.import_module(module), func)
-    return builder(env, dict(options), seed, encode_state)
+    teacher, encode_signal = builder(env, options, seed, encode_state)
+    return wrap(teacher, encode_signal, noise, seed, env, kind)

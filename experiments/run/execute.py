@@ -29,6 +29,7 @@ from experiments.run import folder as runfolder
 from experiments.run.build import Run, build
 from experiments.run.loop import iterate
 from experiments.run.metrics import headline
+from experiments.run.teaching import TeachingMetrics
 from experiments.run.trials import COLUMNS, Trial
 from sgxcs import __version__
 from sgxcs.files import write_text_atomic
@@ -103,6 +104,7 @@ def _execute(
     if write is not None:
         write(",".join(COLUMNS) + "\n")
     bar = _progress(run, progress)
+    teaching = TeachingMetrics.for_run(run)  # None: unguided (no probe, no cost)
     start = time.perf_counter()
     interrupted = False
     try:
@@ -110,6 +112,8 @@ def _execute(
             trials.append(trial)
             if write is not None:
                 write(trial.line())
+            if teaching is not None:
+                teaching.after(trial)
             if on_trial is not None:
                 on_trial(trial)
             if bar is not None:
@@ -128,6 +132,8 @@ def _execute(
         # the count is the file's, whichever statement the interrupt landed on
         raise Interrupted(partial, _whole_rows(partial) if partial else len(trials))
     summary = make_summary(run, trials, wall)
+    if teaching is not None:
+        summary["teaching"] = teaching.summary()
     if out is not None:
         models = save_models(run, out)
         files = {runfolder.TRIALS: partial, **{p.name: p for p in models}}

@@ -21,8 +21,9 @@ def run_problem(
 ) -> Trial:
     """One problem from reset to termination or time limit.
 
-    Learning problems ask the teacher for a signal in every state; test problems neither learn
-    nor hear the teacher (with ``learn`` and not ``ga`` they update the Task Model only).
+    Learning problems tell the teacher of the problem (``new_problem``, where it has one) and
+    ask it for a signal in every state; test problems neither learn nor hear the teacher (with
+    ``learn`` and not ``ga`` they update the Task Model only).
     ``explore_step``, when given, decides per step whether the action is exploratory (the
     epsilon-greedy strategy); otherwise every step of an ``explore`` problem is.
     """
@@ -33,6 +34,8 @@ def run_problem(
     x = encode(obs)
     hear = learn and teacher is not None
     ask = hear and getattr(teacher, "ask_for_help", False)
+    if hear and hasattr(teacher, "new_problem"):  # a teacher may change with the problem
+        teacher.new_problem(problem)
     steps = 0
     total = 0.0
     signal = None

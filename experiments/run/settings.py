@@ -37,6 +37,7 @@ RUN_KEYS: dict[str, tuple[type, ...]] = {
     "epsilon": (float, int),
     "p_explore": (float, int),
     "name": (str,),
+    "teaching_every": (int,),
 }
 
 
@@ -54,6 +55,9 @@ class RunSettings:
     epsilon:          the per-step exploration probability of ``epsilon_greedy``.
     p_explore:        the per-problem exploration probability of ``biased``.
     name:             the run's folder name (``results/NAME/seedS``).
+    teaching_every:   problems between two probes of the metrics of teaching of a guided run
+                      (``experiments.run.teaching``; 0: none). Not filled into a resolved
+                      config when absent, so the configs of earlier runs stay what they were.
     """
 
     env: str
@@ -65,12 +69,16 @@ class RunSettings:
     epsilon: float = 0.1
     p_explore: float = 0.5
     name: str = "run"
+    teaching_every: int = 100
 
     def __post_init__(self) -> None:
         for key, value in dataclasses.asdict(self).items():
             _typed(key, value)
         if self.problems < 1:
             raise ValueError(f"run.problems={self.problems}: expected a positive number")
+        if self.teaching_every < 0:
+            raise ValueError(f"run.teaching_every={self.teaching_every}: expected an integer >= 0 "
+                             "(0: no probes)")  # fmt: skip
         if self.window < 1:
             raise ValueError(f"run.window={self.window}: expected a positive number")
         if self.exploit_learning not in EXPLOIT_LEARNING:
@@ -125,5 +133,5 @@ def _typed(key: str, value: Any) -> None:
 RUN_DEFAULTS: dict[str, Any] = {
     f.name: f.default
     for f in dataclasses.fields(RunSettings)
-    if f.default is not dataclasses.MISSING and f.name != "name"
+    if f.default is not dataclasses.MISSING and f.name not in ("name", "teaching_every")
 }
