@@ -191,8 +191,22 @@ def make_summary(run: Run, trials: list[Trial], wall: float) -> dict[str, Any]:
         "problems": len(trials),
         "wall_s": round(wall, 3),
         "problems_per_s": round(len(trials) / wall, 1) if wall > 0 else None,
-        "headline": headline(rs.headline, trials, rs.window, N),
+        "headline": headline(rs.headline, trials, rs.window, N, **_optimum(run)),
     }
+
+
+def _optimum(run: Run) -> dict[str, float]:
+    """The task's optimum for the headline's optimum figure (``metrics.headline``): a maze's
+    mean optimal steps (expected, under slips), a slippery button task's optimal mean reward
+    (without slips the convergence criterion is the optimum: nothing to add)."""
+    task, kind = run.env.unwrapped, run.settings.headline
+    if kind == "maze" and isinstance(getattr(task, "mean_optimal_steps", None), float):
+        return {"optimal_steps": task.mean_optimal_steps}
+    if kind == "convergence" and getattr(task, "slip", 0.0) > 0.0:
+        reward = getattr(task, "mean_optimal_reward", None)
+        if isinstance(reward, float):
+            return {"optimal_reward": reward}
+    return {}
 
 
 def completed(out: Path, config: dict[str, Any], seed: int) -> dict[str, Any] | None:
