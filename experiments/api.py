@@ -26,7 +26,7 @@ from experiments.study.spec import MAX_RUNS, Spec, load_spec
 
 #: The page of each ``sweep.page`` value.
 PAGES: dict[str, Page] = {
-    "sweep": Page("sweep", "study", sweep_page.redraw),
+    "sweep": Page("sweep", "study", sweep_page.redraw, warm=sweep_page.warm),
     "paper": paper.PAGE,
     "guidance_map": guidance_map.PAGE,
 }

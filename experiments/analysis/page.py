@@ -6,8 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from experiments.analysis import plots, report
+from experiments.analysis import report
 from experiments.analysis import tables as table
+from experiments.analysis.drawer import warm_imports
 from experiments.study import folder as layout
 from experiments.study.spec import Cell
 from sgxcs.files import write_json_atomic, write_text_atomic
@@ -15,12 +16,22 @@ from sgxcs.files import write_json_atomic, write_text_atomic
 SUMMARY = "summary.json"
 REPORT = "report.md"
 TIMING = layout.TIMING
+#: What drawing a sweep's page imports (``Page.warm``: while its last runs compute): the tests'
+#: statistics and matplotlib, imported only where a figure is drawn.
+DRAWING = ("scipy.stats", "experiments.analysis.plots")
+
+
+def warm() -> None:
+    """Import what the page draws with, in the background (``Page.warm``)."""
+    warm_imports(DRAWING)
 
 
 def redraw(root: Path, timing=None) -> dict[str, Any]:
     """``table.csv``, ``cells.csv``, ``summary.json``, the figures and ``report.md`` from the
     saved runs. ``timing``, when given, is called once the rest is written; what it returns
     goes to ``timing.json`` (else the one there is used) for the report."""
+    from experiments.analysis import plots
+
     root = Path(root)
     manifest = layout.read_manifest(root)
     times = layout.read_timing(root) if timing is None else None  # every check before any write

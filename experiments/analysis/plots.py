@@ -21,15 +21,17 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from experiments.study.spec import Cell
 from sgxcs.files import write_atomic
+
+if TYPE_CHECKING:
+    from experiments.study.spec import Cell
 
 CELLS_FIG = "fig_cells.png"
 HEATMAP = "fig_heatmap.png"

@@ -30,9 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from experiments.analysis import stats
+from experiments.analysis.columns import read_columns
 from experiments.run import folder as runfolder
-from experiments.run.metrics import convergence_problem, final
-from experiments.run.trials import read_trials
 from experiments.study.folder import MANIFEST, read_failure, run_dir
 from experiments.study.spec import Cell
 from sgxcs.files import write_text_atomic
@@ -107,20 +106,19 @@ def run_row(root: Path, cell: Cell, seed: int) -> dict[str, Any] | None:
         if failure is None:
             return None
         return {**row, "status": "failed", "error": failure.get("error")}
-    trials = read_trials(folder / "trials.csv")
-    conv = convergence_problem(trials, window)
-    last = trials[-1]
+    trials = read_columns(folder / "trials.csv")
+    conv = trials.convergence(window)
     return {
         **row,
         "status": "ok",
         "converged": conv is not None,
         "problems_to_convergence": conv,
-        "signals_to_convergence": int(trials[conv - 1]["signals"]) if conv is not None else None,
-        "signals_total": int(last["signals"]),
-        "final_steps": final(trials, "steps", window),
-        "final_reward": final(trials, "reward", window),
-        "final_macro": int(last["macro"]),
-        "final_micro": int(last["micro"]),
+        "signals_to_convergence": int(trials.signals[conv - 1]) if conv is not None else None,
+        "signals_total": int(trials.signals[-1]),
+        "final_steps": trials.final("steps", window),
+        "final_reward": trials.final("reward", window),
+        "final_macro": int(trials.macro[-1]),
+        "final_micro": int(trials.micro[-1]),
         "wall_s": float(summary["wall_s"]),
     }
 

@@ -10,21 +10,28 @@
   paper's (a) XCS vs. SGXCS, (b) XCS vs. RBXCS; for another list of three models or more, a last
   panel draws every model on one set of axes.
 
-Every PNG is written atomically (``sgxcs.files.write_atomic``).
+Every PNG is written atomically (``sgxcs.files.write_atomic``). Figures 3-5 are computed here
+(``curve_figure``: plain data) and drawn by ``draw_curve_figure``, which a second process may run
+(``experiments.analysis.drawer``): this module imports no more than matplotlib and the
+statistics, so that process starts in a moment.
 """
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from experiments.analysis import stats
+from experiments.analysis.drawer import Drawer
 from experiments.analysis.plots import save_png
-from experiments.paper.results import PAPER_MODELS, Model, RunData
+
+if TYPE_CHECKING:
+    from experiments.paper.results import Model, RunData
 
 FIG2 = "fig2_convergence.png"
 CURVES = {
@@ -41,6 +48,8 @@ def colours(models: Sequence[Model]) -> dict[str, str]:
 
 def panels(models: Sequence[Model]) -> list[tuple[str, list[Model]]]:
     """(title, models) of each panel of Figures 3-5."""
+    from experiments.paper.results import PAPER_MODELS
+
     if len(models) == 1:
         return [(models[0].label, list(models))]
     first = models[0]
@@ -65,6 +74,55 @@ def curve_band(runs: Sequence[RunData], metric: str, smooth: int):
     return x, stats.band(smoothed)
 
 
+def curve_figure(
+    models: Sequence[Model], runs: dict[str, list[RunData]], metric: str, smooth: int
+) -> dict[str, Any]:
+    """What one of Figures 3-5 shows, as plain data (``draw_curve_figure`` draws it): its
+    title, axis label and panels, each a title and its curves (label, colour, x, band)."""
+    _, title, ylabel = CURVES[metric]
+    col = colours(models)
+    bands = {m.key: curve_band(runs.get(m.key, []), metric, smooth) for m in models}
+    return {
+        "title": f"{title}: median and min-max over runs, moving average over {smooth} test "
+        "problems",
+        "ylabel": ylabel,
+        "panels": [
+            (
+                panel_title,
+                [
+                    (f"{m.label} ({len(runs[m.key])} runs)", col[m.key], *bands[m.key])
+                    for m in members
+                    if bands[m.key] is not None
+                ],
+            )
+            for panel_title, members in panels(models)
+        ],
+    }
+
+
+def draw_curve_figure(path: Path, figure: dict[str, Any]) -> None:
+    """Draw a figure ``curve_figure`` gave into ``path``."""
+    layout = figure["panels"]
+    ncols = min(len(layout), 3)
+    nrows = -(-len(layout) // ncols)
+    fig = Figure(figsize=(5.6 * ncols, 4.0 * nrows), layout="constrained")
+    for i, (panel_title, curves) in enumerate(layout):
+        ax = fig.add_subplot(nrows, ncols, i + 1)
+        for label, colour, x, band in curves:
+            ax.fill_between(x, band["min"], band["max"], color=colour, alpha=0.18, lw=0)
+            ax.plot(x, band["median"], color=colour, lw=1.4, label=label)
+        ax.set_title(panel_title)
+        ax.set_xlabel("problem (learning and test problems)")
+        ax.set_ylabel(figure["ylabel"])
+        ax.grid(alpha=0.3)
+        if curves:
+            ax.legend(fontsize=8, loc="best")
+        else:
+            ax.text(0.5, 0.5, "no completed run yet", ha="center", transform=ax.transAxes)
+    fig.suptitle(figure["title"])
+    save_png(fig, path)
+
+
 def draw_curves(
     path: Path,
     models: Sequence[Model],
@@ -72,37 +130,7 @@ def draw_curves(
     metric: str,
     smooth: int,
 ) -> None:
-    _, title, ylabel = CURVES[metric]
-    layout = panels(models)
-    ncols = min(len(layout), 3)
-    nrows = -(-len(layout) // ncols)
-    fig = Figure(figsize=(5.6 * ncols, 4.0 * nrows), layout="constrained")
-    col = colours(models)
-    bands = {m.key: curve_band(runs.get(m.key, []), metric, smooth) for m in models}
-    for i, (panel_title, members) in enumerate(layout):
-        ax = fig.add_subplot(nrows, ncols, i + 1)
-        drawn = 0
-        for m in members:
-            b = bands[m.key]
-            if b is None:
-                continue
-            drawn += 1
-            x, band = b
-            n = len(runs[m.key])
-            ax.fill_between(x, band["min"], band["max"], color=col[m.key], alpha=0.18, lw=0)
-            ax.plot(x, band["median"], color=col[m.key], lw=1.4, label=f"{m.label} ({n} runs)")
-        ax.set_title(panel_title)
-        ax.set_xlabel("problem (learning and test problems)")
-        ax.set_ylabel(ylabel)
-        ax.grid(alpha=0.3)
-        if drawn:
-            ax.legend(fontsize=8, loc="best")
-        else:
-            ax.text(0.5, 0.5, "no completed run yet", ha="center", transform=ax.transAxes)
-    fig.suptitle(
-        f"{title}: median and min-max over runs, moving average over {smooth} test problems"
-    )
-    save_png(fig, path)
+    draw_curve_figure(path, curve_figure(models, runs, metric, smooth))
 
 
 def draw_convergence(path: Path, models: Sequence[Model], summary: dict[str, Any]) -> None:
@@ -162,12 +190,22 @@ def draw_all(
     runs: dict[str, list[RunData]],
     summary: dict[str, Any],
     smooth: int,
+    drawer: Drawer | None = None,
 ) -> list[Path]:
-    """Figures 2-5 into ``root``; returns their paths."""
+    """Figures 2-5 into ``root``; returns their paths. With a ``drawer``, two of Figures 3-5
+    are drawn in its process while this one draws the others."""
     root = Path(root)
-    draw_convergence(root / FIG2, models, summary)
-    out = [root / FIG2]
-    for metric, (name, _, _) in CURVES.items():
-        draw_curves(root / name, models, runs, metric, smooth)
-        out.append(root / name)
+    out = [root / FIG2] + [root / name for name, _, _ in CURVES.values()]
+    with contextlib.ExitStack() as stack:
+        if drawer is None:
+            drawer = stack.enter_context(Drawer(in_process=True))
+        here = list(CURVES)[:1]  # Figure 3 here with Figure 2, Figures 4 and 5 there
+        for metric, (name, _, _) in CURVES.items():
+            if metric not in here:
+                drawer.draw(draw_curve_figure, root / name, curve_figure(models, runs, metric,
+                                                                         smooth))  # fmt: skip
+        draw_convergence(root / FIG2, models, summary)
+        for metric in here:
+            draw_curves(root / CURVES[metric][0], models, runs, metric, smooth)
+        drawer.wait()
     return out

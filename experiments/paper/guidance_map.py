@@ -18,8 +18,8 @@ import numpy as np
 
 from experiments.analysis import page as sweep_page
 from experiments.analysis import stats
+from experiments.analysis.columns import read_columns
 from experiments.run import folder as runfolder
-from experiments.run.trials import read_trials
 from experiments.study import folder as layout
 from experiments.study.engine import Page
 from experiments.study.models import model_text
@@ -44,8 +44,8 @@ def signals_until(path: Path, problem: int | None) -> int | None:
     """Signals the teacher gave until ``problem`` (the convergence problem), from trials.csv."""
     if problem is None:
         return None
-    rows = read_trials(path)
-    return int(rows[min(problem, len(rows)) - 1]["signals"]) if rows else None
+    signals = read_columns(path).signals
+    return int(signals[min(problem, signals.size) - 1])
 
 
 def rows_of(root: Path) -> list[dict[str, Any]]:
@@ -163,4 +163,4 @@ def redraw(root: Path, timing=None) -> dict[str, Any]:
     return {**summary, "map": rows}
 
 
-PAGE = Page("guidance_map", "study", redraw)
+PAGE = Page("guidance_map", "study", redraw, warm=sweep_page.warm)

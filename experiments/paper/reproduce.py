@@ -27,6 +27,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from experiments.analysis.drawer import prestart, take, warm_imports
 from experiments.paper import results
 from experiments.run import folder as runfolder
 from experiments.run.folder import LOCK, locked  # noqa: F401  (LOCK, locked: the folder's lock)
@@ -45,6 +46,20 @@ TIMING = "timing.json"
 # -- the aggregate files -----------------------------------------------------------------------
 
 
+#: What drawing a reproduction's page imports (``Page.warm``: while its last runs compute).
+DRAWING = ("scipy.stats", "experiments.paper.figures", "experiments.paper.report",
+           "experiments.paper.table2")  # fmt: skip
+#: What its figure process imports (``experiments.analysis.drawer``).
+FIGURES = ("experiments.paper.figures",)
+
+
+def warm() -> Callable[[], None]:
+    """The page's ``Page.warm``: import what drawing imports, start the figure process; what
+    it returns stops that process if the page is never drawn."""
+    warm_imports(DRAWING)
+    return prestart(FIGURES)
+
+
 def redraw(
     root: Path,
     window: int | None = None,
@@ -55,6 +70,8 @@ def redraw(
 
     ``timing``, when given, is called once everything but the report is written; what it
     returns is written to ``timing.json`` (else the one found there is used) for the report.
+    Two of the figures are drawn in a second process (``experiments.analysis.drawer``), started
+    first (or already, by ``warm``): it loads matplotlib while this one reads the runs.
     """
     from experiments.paper import figures, report, table2
 
@@ -66,13 +83,14 @@ def redraw(
     for name, v in (("window", window), ("smooth", smooth)):
         if v < 1 or v > results.LIMIT:
             raise ValueError(f"--{name} {v}: expected a positive number up to {results.LIMIT}")
-    runs = results.load_runs(root, manifest, window)
-    if not any(runs.values()):
-        raise ValueError(f"{root}: no completed run yet")
-    table2_text, check = table2.table2(root, manifest)
-    summary = results.summarize(manifest, runs, window, smooth, check)
-    write_text_atomic(root / "summary.json", json.dumps(summary, indent=2) + "\n")
-    figures.draw_all(root, results.models_of(manifest), runs, summary, smooth)
+    with take(FIGURES) as drawer:
+        runs = results.load_runs(root, manifest, window)
+        if not any(runs.values()):
+            raise ValueError(f"{root}: no completed run yet")
+        table2_text, check = table2.table2(root, manifest)
+        summary = results.summarize(manifest, runs, window, smooth, check)
+        write_text_atomic(root / "summary.json", json.dumps(summary, indent=2) + "\n")
+        figures.draw_all(root, results.models_of(manifest), runs, summary, smooth, drawer)
     write_text_atomic(root / table2.TABLE2, table2_text)
     times = stored
     if timing is not None:
@@ -134,6 +152,7 @@ PAGE = Page(
     previous=lambda root, manifest: previous_invocations(root, manifest),
     extra_timing=_run_times,
     replaces=True,
+    warm=warm,
 )
 
 

@@ -28,11 +28,11 @@ from typing import Any
 import numpy as np
 
 from experiments.analysis import stats
+from experiments.analysis.columns import read_columns
 from experiments.run import config as cfg
 from experiments.run import folder as runfolder
 from experiments.run.config import to_toml
-from experiments.run.metrics import convergence_problem, final_of
-from experiments.run.trials import read_trials
+from experiments.run.metrics import final_of
 from experiments.study.folder import run_dir
 from experiments.study.models import config_name, split_spec  # noqa: F401  (split_spec: API)
 from experiments.study.spec import Cell, Spec, parse_spec
@@ -249,22 +249,18 @@ class RunData:
 
 
 def load_run(path: Path, key: str, seed: int, window: int) -> RunData:
-    trials = read_trials(Path(path) / "trials.csv")
-    test = [t for t in trials if t["mode"] == "exploit"]
-
-    def col(name: str) -> np.ndarray:
-        return np.array([float(t.get(name, 0)) for t in test])
-
+    """The test problems of the run in ``path`` (its trials.csv read once, as numpy columns)."""
+    trials = read_columns(Path(path) / "trials.csv")
     return RunData(
         key=key,
         seed=seed,
         path=Path(path),
-        problem=col("problem") + 1,
-        steps=col("steps"),
-        reward=col("reward"),
-        macro=col("macro"),
-        signals=col("signals"),
-        convergence=convergence_problem(trials, window),
+        problem=trials.test("problem") + 1,
+        steps=trials.test("steps"),
+        reward=trials.test("reward"),
+        macro=trials.test("macro"),
+        signals=trials.test("signals"),
+        convergence=trials.convergence(window),
     )
 
 

@@ -9,6 +9,12 @@ started again, up to ``retries`` more times, and then the run is recorded as fai
 The local backend keeps ``jobs`` worker processes (spawned: ``import torchrl`` sets the start
 method to spawn anyway, so workers import and register everything themselves), each doing one
 run at a time, so a dead worker's run is known exactly. Workers die with the driver (Linux).
+``start()`` starts them early (the engine does, before it checks and prepares the study): each
+loads what a run needs (``compute.warm_up``: the runner, the environments, the compiled XCS
+routines) before its first run, while the driver works; ``close()`` stops workers that ``run``
+never used (a refused study, nothing left to compute). A worker gets its next run before the
+driver stores its last one (``done``: files written and synced), and a worker left with nothing
+to do is told to end at once, its exit overlapping the last runs.
 The Ray backend (``--backend ray``) imports Ray only when it is used; a cluster address where
 nothing answers within ``CONNECT_TIMEOUT_S`` is refused at once, and a local Ray instance it
 starts is watched by a small process of its own that stops the instance's processes when the
@@ -27,7 +33,7 @@ from dataclasses import dataclass
 from multiprocessing import connection, get_context
 from typing import Any
 
-from experiments.study.compute import compute_safe, reap
+from experiments.study.compute import compute_safe, reap, warm_up
 from experiments.study.workers import cpu_count, init_worker
 
 Done = Callable[["Task", dict[str, Any]], None]
@@ -62,10 +68,15 @@ def _interrupt_says_so():
 # -- local processes --------------------------------------------------------------------------
 
 
-def _serve(conn, parent: int, work: Callable[..., dict[str, Any]]) -> None:
+def _serve(
+    conn, parent: int, work: Callable[..., dict[str, Any]], prepare: Callable[[], None] | None
+) -> None:
     """A worker: set up as reproduce's workers are (one thread for numerical libraries, die
-    with the driver, Ctrl-C is the driver's), then do runs."""
+    with the driver, Ctrl-C is the driver's), load what a run needs (``prepare``), then do
+    runs."""
     init_worker(parent)
+    if prepare is not None:
+        prepare()  # a run sent meanwhile waits in the pipe
     while True:
         try:
             item = conn.recv()
@@ -85,34 +96,83 @@ def _serve(conn, parent: int, work: Callable[..., dict[str, Any]]) -> None:
 
 
 class _Worker:
-    def __init__(self, ctx, work: Callable[..., dict[str, Any]]) -> None:
+    def __init__(self, ctx, work: Callable[..., dict[str, Any]], prepare) -> None:
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_serve, args=(child, os.getpid(), work), daemon=True)
+        self.proc = ctx.Process(
+            target=_serve, args=(child, os.getpid(), work, prepare), daemon=True
+        )
         self.proc.start()
         child.close()
         self.task: tuple[Task, int] | None = None  # (task, attempt)
 
+    def retire(self) -> None:
+        """Tell a worker without a run to end (it exits on its own; ``join`` waits for it)."""
+        with contextlib.suppress(OSError):
+            self.conn.send(None)
+
+    def join(self, timeout: float) -> None:
+        """Wait up to ``timeout`` seconds for it to end, then kill it."""
+        self.proc.join(timeout=timeout)
+        self.kill()
+
+    def kill(self) -> None:
+        """Stop at once (a worker without a run, or one whose run is abandoned)."""
+        if self.proc.is_alive():
+            self.proc.kill()
+        self.proc.join()
+        self.conn.close()
+
 
 class LocalBackend:
-    """``jobs`` worker processes on this machine."""
+    """``jobs`` worker processes on this machine. ``prepare``: what each worker does once before
+    its first run (default: ``compute.warm_up`` where ``work`` is the ordinary run).
+
+    A worker left without a run (none is queued) is told to end at once, so that its exit (a
+    second or so of tearing down numba and the rest) overlaps the runs still computing; ``run``
+    returns without waiting for the last ones to exit, and ``close`` waits for them (the engine
+    calls it once the page is drawn)."""
 
     name = "local"
 
     def __init__(
-        self, jobs: int = 0, retries: int = 2, work: Callable[..., dict[str, Any]] = compute_safe
+        self,
+        jobs: int = 0,
+        retries: int = 2,
+        work: Callable[..., dict[str, Any]] = compute_safe,
+        prepare: Callable[[], None] | None = None,
     ) -> None:
         if retries < 0:
             raise ValueError(f"--retries {retries}: expected a number >= 0")
         self.jobs = jobs if jobs and jobs > 0 else cpu_count()
         self.retries = retries
         self.work = work
+        self.prepare = prepare if prepare is not None or work is not compute_safe else warm_up
+        self._started: list[_Worker] = []
+        self._retired: list[_Worker] = []
+
+    def start(self) -> None:
+        """Start the ``jobs`` workers now, so that they load what a run needs while the caller
+        prepares the runs; ``run`` takes them, ``close`` stops them if ``run`` never does."""
+        if not self._started:
+            ctx = get_context("spawn")
+            self._started = [_Worker(ctx, self.work, self.prepare) for _ in range(self.jobs)]
+
+    def close(self) -> None:
+        """Stop the workers ``start`` started and ``run`` did not take (at once: none has a
+        run), and wait for those ``run`` told to end."""
+        unused, self._started = self._started, []
+        retired, self._retired = self._retired, []
+        for w in unused:
+            w.kill()
+        for w in retired:
+            w.join(timeout=5)
 
     def describe(self) -> dict[str, Any]:
         return {"backend": self.name, "jobs": self.jobs, "retries": self.retries}
 
     def _died(self, w: _Worker, queue: deque, done: Done) -> None:
         """Worker ``w`` died during its run: start the run again, or record it as failed."""
-        w.proc.join()
+        w.kill()
         task, attempt = w.task
         if attempt <= self.retries:
             queue.appendleft((task, attempt + 1))
@@ -126,22 +186,40 @@ class LocalBackend:
         with _interrupt_says_so():
             self._run(tasks, done)
 
+    def _retire_idle(self, workers: list[_Worker]) -> None:
+        """Tell every worker without a run to end (no run is queued for it)."""
+        for w in [w for w in workers if w.task is None]:
+            workers.remove(w)
+            w.retire()
+            self._retired.append(w)
+
     def _run(self, tasks: Sequence[Task], done: Done) -> None:
         queue: deque[tuple[Task, int]] = deque((t, 1) for t in tasks)
-        if not queue:
-            return
-        ctx = get_context("spawn")
-        workers: list[_Worker] = []
+        workers, self._started = self._started, []  # those ``start`` started, if any
+        finished: list[tuple[Task, dict[str, Any]]] = []  # came back, not yet given to ``done``
         try:
-            while queue or any(w.task for w in workers):
+            for w in workers[len(queue) :]:  # more workers than runs: the others stop now
+                w.kill()
+            del workers[len(queue) :]
+            if not queue:
+                return
+            ctx = get_context("spawn")
+            while queue or finished or any(w.task for w in workers):
                 while queue and len(workers) < self.jobs:
-                    workers.append(_Worker(ctx, self.work))
+                    workers.append(_Worker(ctx, self.work, self.prepare))
                 for w in workers:
                     if w.task is None and queue:
                         w.task = queue.popleft()
                         with contextlib.suppress(OSError):  # a dead worker: seen below
                             w.conn.send((w.task[0].config, w.task[0].seed))
+                if not queue:
+                    self._retire_idle(workers)  # nothing left for them: they end meanwhile
+                # the results that came in: stored now, while their workers do their next runs
+                while finished:
+                    done(*finished.pop(0))
                 busy = [w for w in workers if w.task is not None]
+                if not busy:
+                    continue
                 ready = set(
                     connection.wait([w.conn for w in busy] + [w.proc.sentinel for w in busy])
                 )
@@ -154,20 +232,18 @@ class LocalBackend:
                         if outcome is not None:
                             task, attempt = w.task
                             w.task = None
-                            done(task, {**outcome, "attempts": attempt})
+                            finished.append((task, {**outcome, "attempts": attempt}))
                     if w.task is not None and (w.proc.sentinel in ready or not w.proc.is_alive()):
                         workers.remove(w)
                         self._died(w, queue, done)
+        except KeyboardInterrupt:
+            while finished:  # a run that came back is kept, as if it came just before
+                done(*finished.pop(0))
+            raise
         finally:
-            for w in workers:
-                with contextlib.suppress(OSError, BrokenPipeError):
-                    if w.task is None:
-                        w.conn.send(None)
-            for w in workers:
-                w.proc.join(timeout=5 if w.task is None else 0)
-                if w.proc.is_alive():
-                    w.proc.kill()
-                    w.proc.join()
+            self._retire_idle(workers)  # the last ones end on their own; ``close`` waits
+            for w in workers:  # a run still going (an error, Ctrl-C): stopped now
+                w.kill()
             reap()  # the temporary folders of runs whose worker was killed or died
 
 

@@ -67,6 +67,17 @@ def compute(config: dict[str, Any], seed: int) -> dict[str, Any]:
     return {"files": files, "wall_s": float(summary["wall_s"])}
 
 
+def warm_up() -> None:
+    """What a worker loads once, before its first run (the local backend's ``prepare``): the
+    runner, which imports the environments and the models, and the compiled XCS routines (from
+    numba's cache). A run would load them itself; loaded early, they load while the driver
+    prepares the study rather than in the first run."""
+    import experiments.run.execute  # noqa: F401  (imports envs, which registers the environments)
+    from sgxcs.xcs import warm_up as load_compiled
+
+    load_compiled()
+
+
 def compute_safe(config: dict[str, Any], seed: int) -> dict[str, Any]:
     """:func:`compute`, with an exception returned as ``{"ok": False, "error", "traceback"}``
     (a run that fails is recorded, not retried: the same config and seed would fail again)."""

@@ -9,6 +9,11 @@ into the folder, each file atomically and a run's ``summary.json`` last, so a sw
 moment (even by SIGKILL; local workers die with it) leaves no half-written file under a final name,
 and the same command started again computes the missing runs only. One sweep at a time writes into
 a folder (a lock).
+
+Wall time: the backend's workers start first (``backend.start()``, where it has one: they load
+what a run needs while the driver checks and prepares the study), the runs go out longest
+expected first (``experiments.study.schedule``), and once fewer runs are left than workers (a
+CPU is free until the page is drawn) the page may prepare its drawing (``Page.warm``).
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from experiments.run import folder as runfolder
 from experiments.run.folder import LOCK, locked, remove_stale
 from experiments.study import folder as layout
 from experiments.study.backends import Task
+from experiments.study.schedule import longest_first
 from experiments.study.spec import Spec
 from experiments.study.workers import cpu_count
 
@@ -50,6 +56,10 @@ class Page:
     previous: Callable[[Path, dict[str, Any]], list[dict[str, Any]]] | None = None
     extra_timing: Callable[[Path, dict[str, Any]], dict[str, Any]] | None = None
     replaces: bool = False
+    #: Called once when fewer runs are left than workers (a CPU is free until the page is
+    #: drawn): e.g. import what drawing imports (``experiments.analysis.drawer``); what it
+    #: returns, where callable, is called once the page is drawn or the study stopped.
+    warm: Callable[[], Any] | None = None
 
 
 def check_cells(spec: Spec) -> None:
@@ -66,16 +76,23 @@ def check_cells(spec: Spec) -> None:
             raise ValueError(f"{what}: {e}") from e
 
 
-def pending_runs(root: Path, spec: Spec, log: Any = None) -> tuple[list[Task], int]:
-    """The runs to compute (seed by seed, every cell, so that a partial sweep has whole grids)
+def pending_runs(
+    root: Path, spec: Spec, log: Any = None, walls: dict[str, list[float]] | None = None
+) -> tuple[list[Task], int]:
+    """The runs to compute, seed by seed, every cell (the order ``longest_first`` keeps among
+    runs of the same expected cost, so that a partial study of equal cells has whole grids),
     and the number already done: a run is done when ``runfolder.verify`` trusts it; a damaged
-    one is said in one line through ``log`` and redone (the rule of a reproduction too)."""
+    one is said in one line through ``log`` and redone (the rule of a reproduction too).
+    ``walls``, when given, gets each cell's measured loop times of its runs already done."""
     tasks, done = [], 0
     for seed in spec.seeds:
         for cell in spec.cells:
             folder = layout.run_dir(root, cell.key, seed)
-            if runfolder.resume_check(folder, cell.config, seed, log).status == "ok":
+            check = runfolder.resume_check(folder, cell.config, seed, log)
+            if check.status == "ok":
                 done += 1
+                if walls is not None:
+                    walls.setdefault(cell.key, []).append(float(check.summary["wall_s"]))
             else:
                 tasks.append(Task(cell.key, cell.config, seed))
     return tasks, done
@@ -110,6 +127,38 @@ def run_sweep(
     start = time.perf_counter()
     load_start = os.getloadavg()[0]
     root = Path(root)
+    cool: list[Any] = []  # what ``page.warm`` returned: called once the page is drawn
+    _hook(backend, "start")  # the workers load what a run needs while this process prepares
+    try:
+        return _sweep(spec, root, backend, progress, seeds_option, page, (start, load_start), cool)
+    finally:
+        for stop in cool:
+            if callable(stop):
+                stop()
+        _hook(backend, "close")
+
+
+def _hook(backend: Any, name: str) -> None:
+    """A backend's optional ``start`` (workers started early) or ``close`` (stopped if no run
+    took them): the local backend has both; another backend may have neither."""
+    hook = getattr(backend, name, None)
+    if hook is not None:
+        hook()
+
+
+def _sweep(
+    spec: Spec,
+    root: Path,
+    backend: Any,
+    progress: bool,
+    seeds_option: int | None,
+    page: Page,
+    started: tuple[float, float],
+    cool: list[Any],
+) -> dict[str, Any]:
+    """``run_sweep``, its backend started (``started``: the clock and the load average then;
+    ``cool`` gets what ``page.warm`` returns)."""
+    start, load_start = started
     check_cells(spec)
     check_folders(root, spec, page.kind)  # before the lock file is written there
     root = runfolder.prepare(root, "--out")
@@ -126,7 +175,11 @@ def run_sweep(
             if d.is_dir():
                 remove_stale(d)
         page.write_manifest(root, manifest)
-        tasks, skipped = pending_runs(root, spec)
+        walls: dict[str, list[float]] = {}
+        tasks, skipped = pending_runs(root, spec, walls=walls)
+        if not tasks:
+            _hook(backend, "close")  # nothing to compute: the workers stop now
+        tasks = longest_first(tasks, walls)  # the longest first: no worker idles at the end
         for t in tasks:  # a damaged or partial run leaves nothing behind
             folder = layout.run_dir(root, t.key, t.seed)
             if folder.is_dir():
@@ -135,6 +188,8 @@ def run_sweep(
         counts = {"runs_computed": 0, "runs_failed": 0, "runs_skipped": skipped}
         bar = _bar(len(tasks) + skipped, skipped) if progress else None
         labels = {c.key: c.label for c in spec.cells}
+        workers = max(int(getattr(backend, "jobs", 0) or 0), 1)
+        warm = [page.warm] if page.warm is not None else []
 
         def done(task: Task, outcome: dict[str, Any]) -> None:
             folder = layout.run_dir(root, task.key, task.seed)
@@ -152,6 +207,9 @@ def run_sweep(
                     refresh=False,
                 )
                 bar.update(1)
+            left = len(tasks) - counts["runs_computed"] - counts["runs_failed"]
+            if warm and left < workers:  # a worker is free until the page is drawn
+                cool.append(warm.pop()())
 
         runs_start = time.perf_counter()
         try:
