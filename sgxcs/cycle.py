@@ -129,8 +129,26 @@ def generate_match_set(P, x, t, mna, n_actions, cover: CoverParams, g: GAParams,
 def prediction_array(P, mset, n_actions, micro):
     """GENERATE PREDICTION ARRAY: per action, the fitness-weighted mean prediction of [M], the
     prediction of its fittest classifier (macro F, or micro F/num when ``micro``), and whether
-    any classifier advocates it."""
-    system, confident, support, _, _ = prediction_array_full(P, mset, n_actions, micro)
+    any classifier advocates it (``prediction_array_full``'s loop, less what it adds)."""
+    act, pred, fit, num = P.act, P.pred, P.fit, P.num
+    system = np.zeros(n_actions)  # the weighted sums of p·F, then their means
+    confident = np.zeros(n_actions)
+    support = np.zeros(n_actions, dtype=np.bool_)
+    sums = np.empty((2, n_actions))  # per action, the sum of F and the best F so far
+    fitness_sum, best = sums[0], sums[1]
+    fitness_sum[:] = 0.0
+    best[:] = -1.0
+    for i in mset:
+        a = act[i]
+        system[a] += pred[i] * fit[i]
+        fitness_sum[a] += fit[i]
+        support[a] = True
+        f = fit[i] / num[i] if micro else fit[i]
+        if f > best[a]:
+            best[a] = f
+            confident[a] = pred[i]
+    for a in range(n_actions):
+        system[a] = system[a] / fitness_sum[a] if fitness_sum[a] > 0.0 else 0.0
     return system, confident, support
 
 
@@ -138,7 +156,7 @@ def prediction_array(P, mset, n_actions, micro):
 def prediction_array_full(P, mset, n_actions, micro):
     """``prediction_array`` plus, per action, the experience and error ε of its fittest
     classifier (how reliable the confident prediction is)."""
-    act, pred, fit, num = P.act, P.pred, P.fit, P.num
+    act, pred, fit, num, exp, err = P.act, P.pred, P.fit, P.num, P.exp, P.err
     weighted = np.zeros(n_actions)
     fitness_sum = np.zeros(n_actions)
     confident = np.zeros(n_actions)
@@ -155,8 +173,8 @@ def prediction_array_full(P, mset, n_actions, micro):
         if f > best[a]:
             best[a] = f
             confident[a] = pred[i]
-            confident_exp[a] = P.exp[i]
-            confident_err[a] = P.err[i]
+            confident_exp[a] = exp[i]
+            confident_err[a] = err[i]
     system = np.zeros(n_actions)
     for a in range(n_actions):
         if fitness_sum[a] > 0.0:

@@ -107,7 +107,10 @@ def deletion_vote(P, i: int, mean_fitness: float, theta_del: float, delta: float
 def delete_from_population(P, g: GAParams, rng, rows: np.ndarray) -> int:
     """DELETE FROM POPULATION: while Σnum > N, remove one micro-classifier chosen by roulette
     on the deletion vote. Row numbers held in ``rows`` are kept valid (-1 once removed).
-    Returns the number of micro-classifiers removed."""
+    Returns the number of micro-classifiers removed.
+
+    The roulette's running sum of the votes, in row order, is the one their total is summed
+    with: it is kept as the total is formed, and the wheel only compares."""
     fit, num, meta = P.fit, P.num, P.meta
     removed = 0
     while meta[META_MICRO] > g.N:
@@ -116,17 +119,15 @@ def delete_from_population(P, g: GAParams, rng, rows: np.ndarray) -> int:
         for i in range(n):
             mean_fitness += fit[i]
         mean_fitness /= meta[META_MICRO]
-        votes = np.empty(n)
+        running = np.empty(n)
         total = 0.0
         for i in range(n):
-            votes[i] = deletion_vote(P, i, mean_fitness, g.theta_del, g.delta)
-            total += votes[i]
+            total += deletion_vote(P, i, mean_fitness, g.theta_del, g.delta)
+            running[i] = total
         choice = uniform(rng) * total
-        acc = 0.0
         victim = n - 1
         for i in range(n):
-            acc += votes[i]
-            if acc > choice:
+            if running[i] > choice:
                 victim = i
                 break
         if num[victim] > 1:
@@ -149,7 +150,8 @@ def delete_from_population(P, g: GAParams, rng, rows: np.ndarray) -> int:
 @njit(cache=True)
 def could_subsume(P, i: int, theta_sub: float, eps0: float) -> bool:
     """COULD SUBSUME: experienced (exp > θsub) and accurate (ε < ε0)."""
-    return P.exp[i] > theta_sub and P.err[i] < eps0
+    exp, err = P.exp, P.err
+    return exp[i] > theta_sub and err[i] < eps0
 
 
 @njit(cache=True)
@@ -182,10 +184,12 @@ def is_more_general_row(cond: np.ndarray, gen: int, spec_row: np.ndarray) -> boo
 @njit(cache=True)
 def does_subsume(P, gen: int, spec_row, spec_action, theta_sub, eps0) -> bool:
     """DOES SUBSUME: same action, ``gen`` could subsume and is more general."""
+    act, exp, err, cond = P.act, P.exp, P.err, P.cond
     return (
-        P.act[gen] == spec_action
-        and could_subsume(P, gen, theta_sub, eps0)
-        and is_more_general_row(P.cond, gen, spec_row)
+        act[gen] == spec_action
+        and exp[gen] > theta_sub  # COULD SUBSUME inline: a call given P costs (see Columns)
+        and err[gen] < eps0
+        and is_more_general_row(cond, gen, spec_row)
     )
 
 
@@ -363,13 +367,20 @@ def run_ga(P, aset_idx: np.ndarray, x: np.ndarray, t: int, g: GAParams, rng) -> 
     children = np.empty((2, L), dtype=np.int8)
     children[0, :] = cond[p1, :]
     children[1, :] = cond[p2, :]
-    c_act = np.array([act[p1], act[p2]])
-    c_pred = np.array([pred[p1], pred[p2]])
-    c_err = np.array([err[p1], err[p2]])
-    c_fit = np.array([fit[p1] / num[p1], fit[p2] / num[p2]])
-    c_as = np.array([aset[p1], aset[p2]])
-    # each child's μ: its own parent's, self-adapted (crossover swaps alleles only); else μ
-    c_mu = np.array([P.mu[p1], P.mu[p2]]) if g.self_adaptive else np.array([g.mu, g.mu])
+    c_act = np.empty(2, dtype=np.int64)
+    c_act[0], c_act[1] = act[p1], act[p2]
+    # the children's p, ε, F (their parents' micro fitness), as and μ (their own parent's,
+    # self-adapted below, crossover swapping alleles only; else the config's), a row each
+    traits = np.empty((5, 2))
+    c_pred, c_err, c_fit, c_as, c_mu = traits[0], traits[1], traits[2], traits[3], traits[4]
+    c_pred[0], c_pred[1] = pred[p1], pred[p2]
+    c_err[0], c_err[1] = err[p1], err[p2]
+    c_fit[0], c_fit[1] = fit[p1] / num[p1], fit[p2] / num[p2]
+    c_as[0], c_as[1] = aset[p1], aset[p2]
+    if g.self_adaptive:
+        c_mu[0], c_mu[1] = P.mu[p1], P.mu[p2]
+    else:
+        c_mu[0], c_mu[1] = g.mu, g.mu
     if uniform(rng) < g.chi:
         crossover(children[0], children[1], g.crossover, rng)
         if g.child_mean_prediction:

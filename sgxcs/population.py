@@ -9,8 +9,14 @@ a ``Columns``), so they read ``P.pred`` or ``P.num`` by name. ``meta`` holds ``[
 version, next_uid, set_version, set_size]``: ``version`` grows whenever rows are added, removed or
 moved (row index sets such as [M] are stale after that), and every macro-classifier gets a unique
 id ``uid`` when it is created, so a set kept across steps (the previous action set [A]-1) can
-follow its members through deletions and moves; the last two remember the action set formed last
-(``remember_set``, ``member_rows``).
+follow its members through deletions and moves; the last two belong to the action set
+remembered last (``remember_set``, ``member_rows``).
+
+Every change of version is logged in ``book``, a ring over the last ``capacity`` versions: the row
+a removal emptied, the row that moved into its place and the uid it took away. Rows of a set
+formed at some version are brought up to date from that log (``follow``), so the remembered
+action set stays usable after rows moved, without a search of the population by uid
+(``rows_of``). ``book`` also holds the remembered set: its rows (-1 once removed) and uids.
 
 Matching reads a packed copy of the conditions kept beside them: per 64 inputs, a ``care`` word
 (1 where the allele is specific) and a ``value`` word (the specific bits), so a row matches x when
@@ -28,16 +34,25 @@ from .config import XCSConfig
 
 DONT_CARE = 2
 META_MACRO, META_MICRO, META_VERSION, META_NEXT_UID = 0, 1, 2, 3
-#: ``meta`` slots of the remembered action set (``remember_set``): the version it was formed at,
-#: and its size.
+#: ``meta`` slots of the remembered action set (``remember_set``): the version its rows are
+#: brought up to (-1: no set remembered), and its size.
 META_SET_VERSION, META_SET_SIZE = 4, 5
-#: The rows of ``Population.floats`` and ``Population.ints`` (see ``columns``).
+#: The rows of ``Population.floats`` and ``Population.ints`` (see ``columns``); ``ints`` ends
+#: with the rows of ``book``.
 FLOAT_COLUMNS = ("pred", "err", "fit", "aset", "mu")
-INT_COLUMNS = ("act", "exp", "ts", "num", "uid", "set_rows")
+INT_COLUMNS = ("act", "exp", "ts", "num", "uid")
+#: The rows of ``book``: the remembered set's rows and uids; per version (at version % capacity),
+#: the row a removal emptied (-1: an append), the row moved into it (-1: none), the uid removed.
+BOOK_ROWS = ("set_rows", "set_uids", "log_row", "log_moved", "log_uid")
+SET_ROWS, SET_UIDS, LOG_ROW, LOG_MOVED, LOG_UID = range(len(BOOK_ROWS))
 
 
 class Columns(NamedTuple):
-    """The population's columns, the one argument every compiled routine takes as ``P``."""
+    """The population's columns, the one argument every compiled routine takes as ``P``.
+
+    Each routine that allocates or calls another one names the columns it reads first and uses
+    only those after: numba then counts references to those arrays alone, not to all of ``P``'s
+    (a reference count is an atomic operation, and a call holding ``P`` costs 30 of them)."""
 
     cond: np.ndarray  # int8 [capacity, n_inputs]: 0, 1 or DONT_CARE
     act: np.ndarray  # int64: action
@@ -53,7 +68,7 @@ class Columns(NamedTuple):
     value: np.ndarray  # uint64 [capacity, words]: the specific bits
     uid: np.ndarray  # int64: unique id of the macro-classifier
     mu: np.ndarray  # float64: mutation rate μ it was born with; its GA children inherit it
-    set_rows: np.ndarray  # int64: the rows of the last action set formed (not a column)
+    book: np.ndarray  # int64 [BOOK_ROWS, capacity]: remembered set and log of moves (no column)
 
 
 class Population:
@@ -69,9 +84,10 @@ class Population:
         # the numeric columns live in two blocks, one row each, so that a call into compiled
         # code unboxes 6 arrays instead of 14 (~150 ns each)
         self.floats = np.zeros((len(FLOAT_COLUMNS), capacity), dtype=np.float64)
-        self.ints = np.zeros((len(INT_COLUMNS), capacity), dtype=np.int64)
+        self.ints = np.zeros((len(INT_COLUMNS) + len(BOOK_ROWS), capacity), dtype=np.int64)
         self.pred, self.err, self.fit, self.aset, self.mu = self.floats
-        self.act, self.exp, self.ts, self.num, self.uid, self.set_rows = self.ints
+        self.act, self.exp, self.ts, self.num, self.uid = self.ints[: len(INT_COLUMNS)]
+        self.book = self.ints[len(INT_COLUMNS) :]
         self.meta = np.zeros(6, dtype=np.int64)
         self.meta[META_SET_VERSION] = -1  # no set remembered
         words = (n_inputs + 63) // 64
@@ -80,7 +96,7 @@ class Population:
         self.arrays = Columns(
             self.cond, self.act, self.pred, self.err, self.fit, self.aset,
             self.exp, self.ts, self.num, self.meta, self.care, self.value, self.uid, self.mu,
-            self.set_rows,
+            self.book,
         )  # fmt: skip
         #: The blocks as a plain tuple: what Python passes to the compiled entry points (numba
         #: types a named tuple argument through a slow path, ~3 µs more per call), which name
@@ -131,45 +147,44 @@ class Population:
 @njit(cache=True)
 def columns(T) -> Columns:
     """The named columns of a plain tuple ``Population.packed`` (inside compiled code): views
-    of its rows of floats (``FLOAT_COLUMNS``) and of ints (``INT_COLUMNS``)."""
+    of its rows of floats (``FLOAT_COLUMNS``) and of ints (``INT_COLUMNS``, then ``book``)."""
     cond, f, i, meta, care, value = T
     return Columns(cond, i[0], f[0], f[1], f[2], f[3], i[1], i[2], i[3], meta, care, value, i[4],
-                   f[4], i[5])  # fmt: skip
+                   f[4], i[5:])  # fmt: skip
+
+
+@njit(cache=True)
+def input_word(x: np.ndarray, w: int) -> np.uint64:
+    """Word w of x packed: input j at bit j % 64 of word j // 64."""
+    out = np.uint64(0)
+    for j in range(w << 6, min((w + 1) << 6, x.shape[0])):
+        if x[j] == 1:
+            out |= np.uint64(1) << np.uint64(j & 63)
+    return out
 
 
 @njit(cache=True)
 def pack_input(x: np.ndarray, words: int) -> np.ndarray:
     """x as 64-bit words, input j at bit j % 64 of word j // 64."""
     out = np.zeros(words, dtype=np.uint64)
-    for j in range(x.shape[0]):
-        if x[j] == 1:
-            out[j >> 6] |= np.uint64(1) << np.uint64(j & 63)
+    for w in range(words):
+        out[w] = input_word(x, w)
     return out
 
 
 @njit(cache=True)
-def pack_condition(P, i: int) -> None:
-    """Refresh the packed words of row i from its condition."""
-    cond, care, value = P.cond, P.care, P.value
-    care[i, :] = 0
-    value[i, :] = 0
-    for j in range(cond.shape[1]):
-        c = cond[i, j]
+def condition_words(cond_row: np.ndarray, w: int) -> tuple[np.uint64, np.uint64]:
+    """Word w of a condition packed: its ``care`` bits (specific alleles) and ``value`` bits."""
+    care = np.uint64(0)
+    value = np.uint64(0)
+    for j in range(w << 6, min((w + 1) << 6, cond_row.shape[0])):
+        c = cond_row[j]
         if c != DONT_CARE:
             bit = np.uint64(1) << np.uint64(j & 63)
-            care[i, j >> 6] |= bit
+            care |= bit
             if c == 1:
-                value[i, j >> 6] |= bit
-
-
-@njit(cache=True)
-def matches(P, i: int, xw: np.ndarray) -> bool:
-    """Does row i match the packed input xw?"""
-    care, value = P.care, P.value
-    for w in range(xw.shape[0]):
-        if (xw[w] ^ value[i, w]) & care[i, w]:
-            return False
-    return True
+                value |= bit
+    return care, value
 
 
 @njit(cache=True)
@@ -178,20 +193,25 @@ def match_set(P, x: np.ndarray) -> np.ndarray:
     n = P.meta[META_MACRO]
     care, value = P.care, P.value
     words = care.shape[1]
-    xw = pack_input(x, words)
     out = np.empty(n, dtype=np.int64)
     k = 0
     if words == 1:
-        x0 = xw[0]
+        x0 = input_word(x, 0)
         for i in range(n):
             if not ((x0 ^ value[i, 0]) & care[i, 0]):
                 out[k] = i
                 k += 1
-    else:
-        for i in range(n):
-            if matches(P, i, xw):
-                out[k] = i
-                k += 1
+        return out[:k]
+    xw = pack_input(x, words)
+    for i in range(n):
+        hit = True
+        for w in range(words):
+            if (xw[w] ^ value[i, w]) & care[i, w]:
+                hit = False
+                break
+        if hit:
+            out[k] = i
+            k += 1
     return out[:k]
 
 
@@ -212,10 +232,8 @@ def action_set(P, mset: np.ndarray, action: int) -> np.ndarray:
 def append(P, cond_row, action, p, e, f, a_s, experience, timestamp, numerosity, mu) -> int:
     """Add a macro-classifier at the end of the live rows, with the next free uid; returns its
     row."""
-    meta = P.meta
+    meta, cond, care, value, book = P.meta, P.cond, P.care, P.value, P.book
     i = meta[META_MACRO]
-    P.cond[i, :] = cond_row
-    pack_condition(P, i)
     P.act[i] = action
     P.pred[i] = p
     P.err[i] = e
@@ -230,7 +248,24 @@ def append(P, cond_row, action, p, e, f, a_s, experience, timestamp, numerosity,
     meta[META_MACRO] += 1
     meta[META_MICRO] += numerosity
     meta[META_VERSION] += 1
+    # P is not read past here (see ``Columns``): the calls below count only these references
+    for j in range(cond.shape[1]):
+        cond[i, j] = cond_row[j]
+    for w in range(care.shape[1]):
+        care[i, w], value[i, w] = condition_words(cond_row, w)
+    log_change(book, meta[META_VERSION], -1, -1, -1)  # an append moves no row
     return i
+
+
+@njit(cache=True, error_model="numpy")
+def log_change(book: np.ndarray, version: int, row: int, moved: int, uid: int) -> None:
+    """Log the change that made ``version``: ``row`` emptied by a removal (-1: an append),
+    ``moved`` the row moved into it (-1: none), ``uid`` the classifier removed. (numpy's error
+    model: the ring's ``%`` raises nothing, which spares its callers reference counts.)"""
+    e = version % book.shape[1]
+    book[LOG_ROW, e] = row
+    book[LOG_MOVED, e] = moved
+    book[LOG_UID, e] = uid
 
 
 @njit(cache=True)
@@ -239,16 +274,18 @@ def remove(P, i: int) -> int:
 
     Returns the row that moved (now at i), or -1 when i was the last row.
     """
-    meta = P.meta
+    meta, cond, care, value, book = P.meta, P.cond, P.care, P.value, P.book
     last = meta[META_MACRO] - 1
+    gone = P.uid[i]
     meta[META_MICRO] -= P.num[i]
     meta[META_MACRO] = last
     meta[META_VERSION] += 1
-    if i == last:
-        return -1
-    P.cond[i, :] = P.cond[last, :]
-    P.care[i, :] = P.care[last, :]
-    P.value[i, :] = P.value[last, :]
+    # row last into row i (a copy onto itself when i is the last row)
+    for j in range(cond.shape[1]):
+        cond[i, j] = cond[last, j]
+    for w in range(care.shape[1]):
+        care[i, w] = care[last, w]
+        value[i, w] = value[last, w]
     P.act[i] = P.act[last]
     P.pred[i] = P.pred[last]
     P.err[i] = P.err[last]
@@ -259,33 +296,33 @@ def remove(P, i: int) -> int:
     P.num[i] = P.num[last]
     P.uid[i] = P.uid[last]
     P.mu[i] = P.mu[last]
-    return last
+    moved = last if i != last else -1
+    log_change(book, meta[META_VERSION], i, moved, gone)
+    return moved
 
 
 @njit(cache=True)
 def find_identical(P, cond_row: np.ndarray, action: int) -> int:
-    """The row with exactly this condition and action, or -1."""
+    """The first row (in row order) with exactly this condition and action, or -1."""
     act, care, value = P.act, P.care, P.value
     n = P.meta[META_MACRO]
     words = care.shape[1]
-    c_care = np.zeros(words, dtype=np.uint64)
-    c_value = np.zeros(words, dtype=np.uint64)
-    for j in range(cond_row.shape[0]):
-        if cond_row[j] != DONT_CARE:
-            bit = np.uint64(1) << np.uint64(j & 63)
-            c_care[j >> 6] |= bit
-            if cond_row[j] == 1:
-                c_value[j >> 6] |= bit
-    for i in range(n):
-        if act[i] != action:
-            continue
-        same = True
-        for w in range(words):
-            if care[i, w] != c_care[w] or value[i, w] != c_value[w]:
-                same = False
-                break
-        if same:
-            return i
+    if words == 0:  # no inputs: every condition is the same
+        for i in range(n):
+            if act[i] == action:
+                return i
+        return -1
+    c0, v0 = condition_words(cond_row, 0)
+    for i in range(n):  # the three tests in one (``&``, not ``and``): rarely true
+        if (act[i] == action) & (care[i, 0] == c0) & (value[i, 0] == v0):
+            same = True
+            for w in range(1, words):  # conditions over more than 64 inputs
+                c, v = condition_words(cond_row, w)
+                if care[i, w] != c or value[i, w] != v:
+                    same = False
+                    break
+            if same:
+                return i
     return -1
 
 
@@ -304,40 +341,105 @@ def insert_in_population(P, cond_row, action, p, e, f, a_s, timestamp, mu) -> in
 @njit(cache=True)
 def rows_of(P, uids: np.ndarray) -> np.ndarray:
     """The live rows whose uid is in ``uids``, in row order (a removed classifier is gone)."""
-    n = P.meta[META_MACRO]
+    return uid_rows(P.uid, P.meta[META_MACRO], uids)
+
+
+@njit(cache=True)
+def uid_rows(uid: np.ndarray, n: int, uids: np.ndarray) -> np.ndarray:
+    """Those of rows ``0 .. n-1`` whose ``uid`` is in ``uids``, in row order."""
     wanted = np.sort(uids)
-    out = np.empty(min(n, wanted.shape[0]), dtype=np.int64)
+    m = wanted.shape[0]
+    out = np.empty(min(n, m), dtype=np.int64)
+    if m == 0:
+        return out
+    # a 4096-bit filter of the wanted uids: most rows are passed over after one test
+    seen = np.zeros(64, dtype=np.uint64)
+    for u in wanted:
+        seen[(u >> 6) & 63] |= np.uint64(1) << np.uint64(u & 63)
     k = 0
-    if wanted.shape[0] == 0:
-        return out[:0]
     for i in range(n):
-        j = np.searchsorted(wanted, P.uid[i])
-        if j < wanted.shape[0] and wanted[j] == P.uid[i]:
-            out[k] = i
-            k += 1
+        u = uid[i]
+        if (seen[(u >> 6) & 63] >> np.uint64(u & 63)) & np.uint64(1):
+            j = np.searchsorted(wanted, u)
+            if j < m and wanted[j] == u:
+                out[k] = i
+                k += 1
     return out[:k]
 
 
 @njit(cache=True)
+def follow(book: np.ndarray, now: int, rows: np.ndarray, uids: np.ndarray, version: int) -> bool:
+    """Bring ``rows``, rows of classifiers at population ``version``, up to version ``now`` in
+    place, from ``book``'s log: a row that moved follows its classifier, a removed one becomes -1
+    and its uid goes to ``uids`` (when not empty). Returns False, ``rows`` unchanged, when the
+    log no longer reaches back to ``version``."""
+    size = book.shape[1]
+    if now - version > size or version > now:
+        return False
+    for v in range(version + 1, now + 1):
+        e = v % size
+        gone = book[LOG_ROW, e]
+        if gone < 0:
+            continue  # an append: no row moved
+        moved = book[LOG_MOVED, e]
+        for j in range(rows.shape[0]):
+            r = rows[j]
+            if r == gone:
+                rows[j] = -1
+                if uids.shape[0] > 0:
+                    uids[j] = book[LOG_UID, e]
+            elif r == moved and moved >= 0:  # (a removed member, -1, stays removed)
+                rows[j] = gone
+    return True
+
+
+@njit(cache=True)
 def remember_set(P, rows: np.ndarray, version: int) -> None:
-    """Remember the rows of the action set just formed, at population ``version``, so that its
-    update can skip ``rows_of`` when nothing moved in between (``member_rows``)."""
+    """Remember the rows of the action set formed at population ``version`` (brought up to now
+    when rows moved since) and its members' uids, so that its update can skip ``rows_of``
+    (``member_rows``)."""
+    book, meta, uid = P.book, P.meta, P.uid
     k = rows.shape[0]
-    P.set_rows[:k] = rows
-    P.meta[META_SET_SIZE] = k
-    P.meta[META_SET_VERSION] = version
+    kept, members = book[SET_ROWS, :k], book[SET_UIDS, :k]
+    kept[:] = rows
+    if not follow(book, meta[META_VERSION], kept, members, version):
+        meta[META_SET_SIZE] = 0
+        meta[META_SET_VERSION] = -1  # nothing remembered
+        return
+    for j in range(k):
+        if kept[j] >= 0:
+            members[j] = uid[kept[j]]
+    meta[META_SET_SIZE] = k
+    meta[META_SET_VERSION] = meta[META_VERSION]
 
 
 @njit(cache=True)
 def member_rows(P, uids: np.ndarray) -> np.ndarray:
-    """``rows_of(P, uids)``, taken from the remembered set when ``uids`` are its members and no
-    row was added, removed or moved since it was formed (the common case: a single-step
-    problem's [A] between ``act`` and ``learn``)."""
-    k = P.meta[META_SET_SIZE]
-    if P.meta[META_SET_VERSION] == P.meta[META_VERSION] and k == uids.shape[0]:
-        rows = P.set_rows[:k]
-        for j in range(k):
-            if P.uid[rows[j]] != uids[j]:
-                return rows_of(P, uids)
-        return rows.copy()
-    return rows_of(P, uids)
+    """``rows_of(P, uids)``, taken from the remembered set (brought up to now) when ``uids`` are
+    its members: the common case, [A] between ``act`` and its update."""
+    book, meta, uid = P.book, P.meta, P.uid
+    k = meta[META_SET_SIZE]
+    version = meta[META_SET_VERSION]
+    if version < 0 or k != uids.shape[0]:
+        return uid_rows(uid, meta[META_MACRO], uids)
+    kept, members = book[SET_ROWS, :k], book[SET_UIDS, :k]
+    for j in range(k):
+        if members[j] != uids[j]:
+            return uid_rows(uid, meta[META_MACRO], uids)
+    if not follow(book, meta[META_VERSION], kept, members, version):
+        meta[META_SET_VERSION] = -1
+        return uid_rows(uid, meta[META_MACRO], uids)
+    meta[META_SET_VERSION] = meta[META_VERSION]
+    out = np.empty(k, dtype=np.int64)
+    n = 0
+    for j in range(k):  # the live members, into row order (insertion: they are nearly sorted)
+        r = kept[j]
+        if r < 0:
+            continue
+        q = n
+        while q > 0 and out[q - 1] > r:
+            out[q] = out[q - 1]
+            q -= 1
+        out[q] = r
+        n += 1
+    return out[:n]

@@ -59,7 +59,7 @@ def update_set(
     ε uses the updated p (Butz & Wilson) or, with ``old_error``, the p before this update.
     ``weight`` scales the rates of p, ε and as (a weaker virtual update); fitness keeps β.
     """
-    pred, err, aset, exp, num = P.pred, P.err, P.aset, P.exp, P.num
+    pred, err, fit, aset, exp, num = P.pred, P.err, P.fit, P.aset, P.exp, P.num
     beta = u.beta
     mam = u.mam
     old_error = u.old_error
@@ -80,7 +80,7 @@ def update_set(
             pred[i] += rate * (target - pred[i])
             err[i] += rate * (abs(target - pred[i]) - err[i])
         aset[i] += rate * (set_size - aset[i])
-    update_fitness(P, aset_idx, u)
+    fitness_update(err, fit, num, aset_idx, u)
 
 
 @njit(cache=True)
@@ -94,7 +94,13 @@ def accuracy(error: float, eps0: float, alpha: float, nu: float) -> float:
 @njit(cache=True)
 def update_fitness(P, aset_idx: np.ndarray, u: UpdateParams) -> None:
     """UPDATE FITNESS: F moves with rate β toward the relative accuracy κ·num / Σ κ·num in [A]."""
-    err, fit, num = P.err, P.fit, P.num
+    fitness_update(P.err, P.fit, P.num, aset_idx, u)
+
+
+@njit(cache=True)
+def fitness_update(err, fit, num, aset_idx: np.ndarray, u: UpdateParams) -> None:
+    """``update_fitness`` on the columns it reads and writes (what ``update_set`` calls: a call
+    that holds the whole population costs numba a reference count of each of its arrays)."""
     kappa = np.empty(aset_idx.shape[0])
     total = 0.0
     for k in range(aset_idx.shape[0]):
