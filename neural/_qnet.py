@@ -8,6 +8,15 @@ The "confident" prediction of a single network is its system prediction: a netwo
 per-rule fitness to pick a most reliable estimate by, so ``Prediction.confident`` is the same
 array as ``Prediction.system``, and every action is supported (a network answers for every
 state and action).
+
+A step's cost is torch's per-call overhead on tiny tensors, not arithmetic, so the hot path calls
+what ``nn.Module`` and the optimizer's helpers would call, without their machinery: the forward
+pass is ``_torch.forward`` on the network's own parameters, a state is checked and converted once
+(``_torch.BitInputs``), gradients are cleared and clipped by ``_torch.clear_grads`` and
+``_torch.clip_grad_norm`` (the operations of ``zero_grad(set_to_none=True)`` and
+``clip_grad_norm_``, in their order), and Adam steps by ``_torch.adam_step`` (torch's foreach
+form of the same step). Results are bit for bit those of ``net(x)``, ``zero_grad``,
+``clip_grad_norm_`` and ``optimizer.step()``.
 """
 
 from __future__ import annotations
@@ -24,8 +33,9 @@ from sgxcs.protocols import Model, Prediction
 
 from ._torch import (
     MAX_ROWS,
+    BitInputs,
     action_index,
-    bits,
+    adam_step,
     check_bits,
     check_float,
     check_hidden,
@@ -34,11 +44,16 @@ from ._torch import (
     check_optimizer,
     check_range,
     child_seeds,
+    clear_grads,
+    clip_grad_norm,
+    forward,
+    linear_layers,
     load_file,
     load_state,
     loaded,
     mlp,
     n_parameters,
+    plain_adam,
     rng_state,
     save_file,
 )
@@ -85,6 +100,10 @@ class ValueNetwork(Model):
         p = self.params
         self.net = mlp(self.n_inputs, p.hidden, self.n_actions, init_seed)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=p.lr)
+        self._layers = linear_layers(self.net)  # what forward() runs on: net's own tensors
+        self._params = list(self.net.parameters())  # the optimizer's, in its order
+        self._size = n_parameters(self.net)
+        self._inputs = BitInputs(self.n_inputs)
         self.rng = np.random.default_rng(explore_seed)
         self.updates = 0  # gradient steps so far
         self.explore_steps = 0  # act(..., explore=True) calls so far
@@ -95,18 +114,23 @@ class ValueNetwork(Model):
 
     # -- inputs -----------------------------------------------------------------------------
     def _x(self, state: Any) -> np.ndarray:
-        return bits(state, self.n_inputs)
+        """``state`` checked as ``n_inputs`` bits, as float32 (shared: not to be changed)."""
+        return self._inputs(state)[0]
 
-    def _values(self, x: np.ndarray) -> np.ndarray:
+    def _t(self, state: Any) -> torch.Tensor:
+        """``_x(state)`` as a tensor (the same memory)."""
+        return self._inputs(state)[1]
+
+    def _values(self, x: torch.Tensor) -> np.ndarray:
         with torch.no_grad():
-            out = self.net(torch.from_numpy(x))
+            out = forward(self._layers, x)
         return out.numpy().astype(np.float64) * self.params.value_scale
 
     # -- the Model protocol -----------------------------------------------------------------
     def predict(self, state: Any) -> Prediction:
         """The network's values of every action in ``state`` (reward units); ``confident`` is
         the same array (see the module docstring) and every action is supported."""
-        values = self._values(self._x(state))
+        values = self._values(self._t(state))
         return Prediction(values, values.copy(), np.ones(self.n_actions, dtype=bool))
 
     def epsilon(self) -> float:
@@ -121,7 +145,7 @@ class ValueNetwork(Model):
         """Exploring: a uniformly random action with probability ``epsilon()`` (1.0 by default:
         the agent's explore policy, as XCS explores), else greedy. Not exploring: an action of
         highest value, ties broken at random."""
-        x = self._x(state)
+        x = self._t(state)  # checked even when the action is random
         if explore:
             eps = self.epsilon()
             self.explore_steps += 1
@@ -134,20 +158,24 @@ class ValueNetwork(Model):
     def size(self) -> int:
         """Number of parameters of the network (a target network, where there is one, is a copy
         and not counted)."""
-        return n_parameters(self.net)
+        return self._size
 
     # -- training ---------------------------------------------------------------------------
     def _step(self, loss: torch.Tensor) -> None:
-        self.optimizer.zero_grad(set_to_none=True)
+        """zero_grad(set_to_none=True), backward, clip_grad_norm_, Adam (module docstring)."""
+        clear_grads(self._params)
         loss.backward()
         if self.params.grad_clip > 0:
-            torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.params.grad_clip)
-        self.optimizer.step()
+            clip_grad_norm(self._params, self.params.grad_clip)
+        if plain_adam(self.optimizer):
+            adam_step(self.optimizer)
+        else:  # not built here: torch's own step
+            self.optimizer.step()
         self.updates += 1
 
-    def _q(self, x: torch.Tensor, a: torch.Tensor, net: torch.nn.Module | None = None):
-        net = self.net if net is None else net
-        return net(x).gather(1, a.long().unsqueeze(1)).squeeze(1)
+    def _q(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """The online network's value of action ``a[i]`` in state ``x[i]``, for each row."""
+        return forward(self._layers, x).gather(1, a.long().unsqueeze(1)).squeeze(1)
 
     def _check(self, state: Any, action: Any) -> tuple[np.ndarray, int]:
         return self._x(state), action_index(action, self.n_actions)

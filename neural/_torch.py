@@ -1,5 +1,6 @@
-"""What the neural models share: validated parameter records, seeded MLP construction, bit-vector
-checks, and the save / load file layout.
+"""What the neural models share: validated parameter records, seeded MLP construction and its
+lean forward pass and gradient-step helpers, bit-vector checks (cached per model), and the save /
+load file layout.
 
 Importing this module imports torch and sets torch to one intra-op thread (networks this small
 run several times slower with two threads on a CPU); set ``SGXCS_TORCH_THREADS`` to another
@@ -15,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from sgxcs.checks import count, finite, is_real, known_fields, shown  # noqa: F401  (finite: re-exported)
@@ -83,6 +85,138 @@ def n_parameters(net: nn.Module) -> int:
     return int(sum(p.numel() for p in net.parameters()))
 
 
+# -- the hot path: one step costs torch's per-call overhead on tiny tensors, not arithmetic -----
+#: The (weight, bias) of each ``nn.Linear`` of an ``mlp``, in order (a ReLU between two).
+Layers = list[tuple[torch.Tensor, torch.Tensor]]
+
+
+def linear_layers(net: nn.Sequential) -> Layers:
+    """The parameters ``forward`` runs ``net`` (an ``mlp``) on; they are ``net``'s own tensors,
+    so an optimizer step or a ``load_state_dict`` (which copies in place) is seen."""
+    kinds = [type(m) for m in net]
+    if kinds[-1] is not nn.Linear or any(
+        k is not (nn.Linear if i % 2 == 0 else nn.ReLU) for i, k in enumerate(kinds)
+    ):  # fmt: skip
+        raise ValueError(f"expected an mlp (Linear, ReLU, ..., Linear); got {kinds}")
+    return [(m.weight, m.bias) for m in net if isinstance(m, nn.Linear)]
+
+
+def forward(layers: Layers, x: torch.Tensor) -> torch.Tensor:
+    """``net(x)`` of the ``mlp`` whose ``linear_layers`` these are, without ``nn.Module``'s
+    per-call machinery (hooks, a Python frame per layer: two thirds of a one-state forward).
+    The same ``F.linear`` and ``torch.relu`` calls as ``nn.Linear`` and ``nn.ReLU`` make, on the
+    same tensors in the same order: the same values bit for bit, and the same autograd graph."""
+    last = len(layers) - 1
+    for i, (w, b) in enumerate(layers):
+        x = F.linear(x, w, b)
+        if i < last:
+            x = torch.relu(x)
+    return x
+
+
+def clear_grads(params: Sequence[torch.Tensor]) -> None:
+    """``optimizer.zero_grad(set_to_none=True)`` for an optimizer of exactly ``params`` (all it
+    does is this loop, under a profiler record)."""
+    for p in params:
+        p.grad = None
+
+
+def clip_grad_norm(params: Sequence[torch.Tensor], max_norm: float) -> None:
+    """``torch.nn.utils.clip_grad_norm_(params, max_norm)`` for CPU float32 parameters, as the
+    torch 2.13 code does it on them (the foreach path, one device and dtype group: the same
+    operations in the same order, without its list copies, regrouping and three no_grad
+    wrappers; a test checks the gradients bit for bit against torch's)."""
+    grads = [p.grad for p in params if p.grad is not None]
+    if not grads:
+        return
+    max_norm = float(max_norm)
+    with torch.no_grad():
+        norms = torch._foreach_norm(grads, 2.0)
+        total_norm = torch.linalg.vector_norm(torch.stack(norms), 2.0)
+        clip_coef = max_norm / (total_norm + 1e-6)
+        clip_coef_clamped = torch.clamp(clip_coef, max=1.0)
+        torch._foreach_mul_(grads, clip_coef_clamped)
+
+
+#: The Adam options ``adam_step`` implements: torch's defaults, any learning rate.
+PLAIN_ADAM = {"betas": (0.9, 0.999), "eps": 1e-8, "weight_decay": 0, "amsgrad": False,
+              "maximize": False, "foreach": None, "capturable": False, "differentiable": False,
+              "fused": None, "decoupled_weight_decay": False}  # fmt: skip
+
+
+def plain_adam(optimizer: torch.optim.Optimizer) -> bool:
+    """Is ``optimizer`` a ``torch.optim.Adam`` with the options of ``PLAIN_ADAM`` (any float
+    lr)? (Asked before every step: a plain loop, a few microseconds.)"""
+    if type(optimizer) is not torch.optim.Adam:
+        return False
+    for group in optimizer.param_groups:
+        if type(group["lr"]) is not float:
+            return False
+        for key, value in _PLAIN_ITEMS:
+            if group.get(key) != value:
+                return False
+    return True
+
+
+_PLAIN_ITEMS = tuple(PLAIN_ADAM.items())
+
+
+def adam_step(optimizer: torch.optim.Adam) -> None:
+    """``optimizer.step()`` of a ``plain_adam`` on CPU tensors, in the form of torch 2.13's own
+    ``foreach`` Adam: a handful of ``torch._foreach_*`` calls for all the parameters instead of
+    nine Python-level operations per parameter (plus the step's hooks, profiler records and
+    regrouping). On the CPU a foreach call runs the single-tensor operation on each tensor
+    (``lerp_``, ``mul_``, ``addcmul_``, ``sqrt``, ``div_``, ``add_``, ``addcdiv_``) with the same
+    scalars, so parameters and moments come out bit for bit those of the default (single-tensor)
+    step; the state (``step``, ``exp_avg``, ``exp_avg_sq`` per parameter) is the optimizer's own,
+    created as torch creates it, so ``state_dict`` / ``load_state_dict`` are unchanged
+    (``tests/test_neural_fast_path.py`` checks both against ``optimizer.step()``)."""
+    for group in optimizer.param_groups:
+        params = [p for p in group["params"] if p.grad is not None]
+        if not params:
+            continue
+        grads, exp_avgs, exp_avg_sqs, steps = [], [], [], []
+        for p in params:
+            state = optimizer.state[p]
+            if len(state) == 0:  # Adam._init_group's lazy initialization
+                state["step"] = torch.tensor(0.0, dtype=_scalar_dtype())
+                state["exp_avg"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+                state["exp_avg_sq"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+            grads.append(p.grad)
+            exp_avgs.append(state["exp_avg"])
+            exp_avg_sqs.append(state["exp_avg_sq"])
+            steps.append(state["step"])
+        beta1, beta2 = group["betas"]
+        lr, eps = group["lr"], group["eps"]
+        with torch.no_grad():
+            torch._foreach_add_(steps, torch.tensor(1.0, device="cpu"), alpha=1.0)
+            torch._foreach_lerp_(exp_avgs, grads, 1 - beta1)
+            torch._foreach_mul_(exp_avg_sqs, beta2)
+            torch._foreach_addcmul_(exp_avg_sqs, grads, grads, 1 - beta2)
+            counts = [step.item() for step in steps]  # torch reads each twice: the same value
+            bias_correction1 = [1 - beta1**step for step in counts]
+            bias_correction2 = [1 - beta2**step for step in counts]
+            step_size = [(lr / bc) * -1 for bc in bias_correction1]
+            bias_correction2_sqrt = [bc**0.5 for bc in bias_correction2]
+            exp_avg_sq_sqrt = torch._foreach_sqrt(exp_avg_sqs)
+            torch._foreach_div_(exp_avg_sq_sqrt, bias_correction2_sqrt)
+            torch._foreach_add_(exp_avg_sq_sqrt, eps)
+            torch._foreach_addcdiv_(params, exp_avgs, exp_avg_sq_sqrt, step_size)
+
+
+def _scalar_dtype() -> torch.dtype:
+    """The dtype torch's Adam keeps its step count in (``optimizer._get_scalar_dtype``)."""
+    return torch.float64 if torch.get_default_dtype() == torch.float64 else torch.float32
+
+
+def copy_parameters(dst: Sequence[torch.Tensor], src: Sequence[torch.Tensor]) -> None:
+    """``dst_net.load_state_dict(src_net.state_dict())`` for two ``mlp`` of one shape (no
+    buffers): the same in-place copies, without building and matching the state dicts."""
+    with torch.no_grad():
+        for d, s in zip(dst, src, strict=True):
+            d.copy_(s)
+
+
 def child_seeds(seed: int | None, n: int) -> list[int]:
     """``n`` independent 63-bit seeds spawned from ``seed`` (None: fresh entropy)."""
     children = np.random.SeedSequence(seed).spawn(n)
@@ -99,6 +233,31 @@ def bits(state: Any, n: int, what: str = "state") -> np.ndarray:
     if not ((x == 0) | (x == 1)).all():
         raise ValueError(f"{what} {x.tolist()} has values other than 0 and 1")
     return x.astype(np.float32)
+
+
+class BitInputs:
+    """``bits`` of one model's inputs, remembered by value: a state is checked and converted
+    once, and a later call with an equal array (same dtype, shape and bytes) returns the same
+    float32 vector and the tensor that shares its memory. The states of a task recur (25 task
+    states, a few signals), so a step's input checks and numpy -> torch conversions become one
+    dictionary look-up. At most ``limit`` states are remembered (then it starts over)."""
+
+    def __init__(self, n: int, what: str = "state", limit: int = 4096):
+        self.n, self.what, self.limit = n, what, limit
+        self._known: dict[tuple, tuple[np.ndarray, torch.Tensor]] = {}
+
+    def __call__(self, state: Any) -> tuple[np.ndarray, torch.Tensor]:
+        x = state if type(state) is np.ndarray else np.asarray(state)
+        key = (x.dtype.str, x.shape, x.tobytes())
+        hit = self._known.get(key)
+        if hit is None:
+            v = bits(state, self.n, self.what)  # refuses anything but n bits, as before
+            hit = (v, torch.from_numpy(v))
+            v.flags.writeable = False  # shared by every later call: nobody may change it
+            if len(self._known) >= self.limit:
+                self._known.clear()
+            self._known[key] = hit
+        return hit
 
 
 def action_index(action: Any, n_actions: int) -> int:

@@ -5,7 +5,7 @@ implements ``sgxcs.protocols.Contingency`` like the count-based ``sgxcs.continge
 - Vocabulary: each distinct signal gets the next output of the softmax the first time it is
   observed (at most ``vocabulary`` signals; one more is refused with a ValueError). Outputs not
   yet assigned are masked out of the softmax.
-- Training: ``observe`` adds the pair to a TorchRL replay memory; every ``train_every``
+- Training: ``observe`` adds the pair to a replay memory (``neural._memory``); every ``train_every``
   observations one Adam step of cross-entropy on the pairs observed since the last step plus a
   random batch of ``batch_size`` older ones.
 - ``social_state(s)`` is the most probable signal, or None when ``s`` is unlike anything seen:
@@ -37,7 +37,8 @@ from ._memory import Memory
 from ._torch import (
     MAX_ROWS,
     MAX_WIDTH,
-    bits,
+    BitInputs,
+    adam_step,
     check_bits,
     check_float,
     check_hidden,
@@ -46,12 +47,16 @@ from ._torch import (
     check_optimizer,
     check_range,
     child_seeds,
+    clear_grads,
+    forward,
+    linear_layers,
     load_file,
     load_state,
     loaded,
     mlp,
     n_parameters,
     params_from_dict,
+    plain_adam,
     save_file,
 )
 
@@ -109,6 +114,10 @@ class LearnedContingency(Contingency):
         p = self.params
         self.net = mlp(self.n_inputs, p.hidden, p.vocabulary, init_seed)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=p.lr)
+        self._layers = linear_layers(self.net)  # the lean forward pass (neural._qnet)
+        self._params = list(self.net.parameters())
+        self._size = n_parameters(self.net)
+        self._inputs = BitInputs(self.n_inputs, "task state")
         self.memory = Memory(p.buffer_size, torch.Generator().manual_seed(sample_seed), _PAIR)
         self._ids: dict[Any, int] = {}  # signal key -> softmax output
         self._signals: list[Any] = []  # softmax output -> the signal as first observed
@@ -122,7 +131,7 @@ class LearnedContingency(Contingency):
         """Record one (task state, signal) pair (Algorithm 1, line 4) and train on schedule."""
         if signal is None:
             raise ValueError("signal is None: only given signals are observed")
-        x = bits(task_state, self.n_inputs, "task state")
+        x = self._inputs(task_state)[0]
         key = state_key(signal)
         i = self._ids.get(key)
         if i is None:
@@ -144,7 +153,7 @@ class LearnedContingency(Contingency):
 
     def distance(self, task_state: Any) -> int | None:
         """Hamming distance to the nearest observed task state (None before any)."""
-        x = bits(task_state, self.n_inputs, "task state").astype(np.int8)
+        x = self._inputs(task_state)[0].astype(np.int8)
         if x.tobytes() in self._seen:
             return 0
         if not self._seen:
@@ -156,7 +165,7 @@ class LearnedContingency(Contingency):
         seen (empty before any). A list, not a dict: bit-vector signals are not hashable."""
         if not self._signals:
             return []
-        p = self._probs(bits(task_state, self.n_inputs, "task state"))
+        p = self._probs(self._inputs(task_state)[1])
         return [(s, float(v)) for s, v in zip(self._signals, p)]
 
     def social_state(self, task_state: Any) -> Any | None:
@@ -164,7 +173,7 @@ class LearnedContingency(Contingency):
         d = self.distance(task_state)
         if d is None or d > self.params.max_distance:
             return None
-        p = self._probs(bits(task_state, self.n_inputs, "task state"))
+        p = self._probs(self._inputs(task_state)[1])
         best = int(np.argmax(p))
         if p[best] < self.params.min_probability:
             return None
@@ -180,15 +189,15 @@ class LearnedContingency(Contingency):
 
     def size(self) -> int:
         """Number of parameters of the network."""
-        return n_parameters(self.net)
+        return self._size
 
     # -- training ---------------------------------------------------------------------------
     def _logits(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x)[..., : len(self._signals)]
+        return forward(self._layers, x)[..., : len(self._signals)]
 
-    def _probs(self, x: np.ndarray) -> np.ndarray:
+    def _probs(self, x: torch.Tensor) -> np.ndarray:
         with torch.no_grad():
-            return torch.softmax(self._logits(torch.from_numpy(x)), -1).numpy()
+            return torch.softmax(self._logits(x), -1).numpy()
 
     def train_step(self) -> float:
         """One cross-entropy step on the new pairs and a random batch of older ones."""
@@ -196,9 +205,12 @@ class LearnedContingency(Contingency):
         if b is None:
             return 0.0
         loss = F.cross_entropy(self._logits(b["state"]), b["signal"])
-        self.optimizer.zero_grad(set_to_none=True)
+        clear_grads(self._params)  # optimizer.zero_grad(set_to_none=True)
         loss.backward()
-        self.optimizer.step()
+        if plain_adam(self.optimizer):  # optimizer.step(), bit for bit (neural._qnet)
+            adam_step(self.optimizer)
+        else:
+            self.optimizer.step()
         self.updates += 1
         return float(loss.detach())
 
@@ -213,7 +225,7 @@ class LearnedContingency(Contingency):
 
         answers = []
         for row in self._seen_bits:
-            probs = self._probs(row.astype(np.float32))
+            probs = self._probs(torch.from_numpy(row.astype(np.float32)))
             best = int(np.argmax(probs))
             answers.append([row.astype(int).tolist(), out(self._signals[best]), float(probs[best])])
         return {

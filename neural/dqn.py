@@ -1,7 +1,8 @@
 """A DQN task model (Mnih et al. 2015, CleanRL-style) behind the ``sgxcs.protocols.Model``
 interface, so that it swaps in for the XCS Task Model of Algorithm 1.
 
-- ``learn(s, a, r, s', done)`` stores the transition in a TorchRL replay buffer; every
+- ``learn(s, a, r, s', done)`` stores the transition in a replay memory (``neural._memory``: a
+  ring of arrays that samples as TorchRL's ``ReplayBuffer`` did, and saves in its format); every
   ``train_every`` transitions (once ``learning_starts`` are stored) one Adam step on a random
   batch of ``batch_size``, TD target ``r + gamma * max_a' Q_target(s', a')`` (``r`` at the end of
   a problem), the target network a copy of the online one every ``target_every`` steps.
@@ -37,7 +38,10 @@ from ._torch import (
     check_float,
     check_int,
     check_network,
+    copy_parameters,
     finite,
+    forward,
+    linear_layers,
     load_state,
     params_from_dict,
 )
@@ -108,6 +112,8 @@ class DQN(ValueNetwork):
         super()._build(seed)
         p = self.params
         self.target_net = copy.deepcopy(self.net).requires_grad_(False)
+        self._target_layers = linear_layers(self.target_net)
+        self._target_params = list(self.target_net.parameters())
         self.transitions = Memory(p.buffer_size, self._generator(0), _TRANSITION)
         self.bootstrap = Memory(p.bootstrap_buffer_size, self._generator(1), _TARGET)
         self.steps = 0  # learn() calls so far
@@ -176,8 +182,14 @@ class DQN(ValueNetwork):
                 f"targets {targets.shape} and mask {mask.shape}: expected ({self.n_actions},)"
             )
         scale = self.params.value_scale
-        for a in np.flatnonzero(mask):
-            self.bootstrap.add(x, int(a), finite(targets[a], "target") / scale)
+        actions = np.flatnonzero(mask)
+        values = targets[actions]
+        if not np.isfinite(values).all():  # the loop adds the rows before the first bad one
+            for a in actions:
+                self.bootstrap.add(x, int(a), finite(targets[a], "target") / scale)
+            return
+        # the loop's rows in one write (float64 / scale, as the loop's Python floats)
+        self.bootstrap.add_rows(np.broadcast_to(x, (len(actions), x.size)), actions, values / scale)
 
     def train_step(self) -> float:
         """One gradient step (TD loss + weighted bootstrap loss); returns the loss."""
@@ -188,9 +200,9 @@ class DQN(ValueNetwork):
         if n:
             b = self.transitions.sample(min(p.batch_size, n))
             with torch.no_grad():
-                next_q = self.target_net(b["next_state"])
+                next_q = forward(self._target_layers, b["next_state"])
                 if p.double:
-                    best = self.net(b["next_state"]).argmax(1, keepdim=True)
+                    best = forward(self._layers, b["next_state"]).argmax(1, keepdim=True)
                     next_v = next_q.gather(1, best).squeeze(1)
                 else:
                     next_v = next_q.max(1).values
@@ -208,8 +220,8 @@ class DQN(ValueNetwork):
             return 0.0
         loss = sum(losses)
         self._step(loss)
-        if self.updates % p.target_every == 0:
-            self.target_net.load_state_dict(self.net.state_dict())
+        if self.updates % p.target_every == 0:  # target_net.load_state_dict(net.state_dict())
+            copy_parameters(self._target_params, self._params)
         return float(loss.detach())
 
     # -- persistence ------------------------------------------------------------------------

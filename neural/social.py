@@ -7,11 +7,12 @@ network learns the immediate task reward of each (signal, action); in ``qvalue``
 and 6 of the paper) the agent calls ``learn_target(signal, a, r + gamma * max_a' Q_S(s'_S, a'))``
 on steps that do not end the problem, and the network learns state-action values.
 
-Every call adds one (signal, action, target) sample to a TorchRL replay memory (first in, first
-out, ``buffer_size``); every ``train_every`` samples one Adam step on the samples added since the
-last step plus a random batch of ``batch_size`` older ones (a squared error on values scaled by
-``value_scale``). ``learn`` with ``done=False`` uses ``r + gamma * max_a' Q(next)`` from the
-network itself. ``predict``: ``confident`` is the system prediction (see ``neural._qnet``).
+Every call adds one (signal, action, target) sample to a replay memory (``neural._memory``;
+first in, first out, ``buffer_size``); every ``train_every`` samples one Adam step on the samples
+added since the last step plus a random batch of ``batch_size`` older ones (a squared error on
+values scaled by ``value_scale``). ``learn`` with ``done=False`` uses
+``r + gamma * max_a' Q(next)`` from the network itself. ``predict``: ``confident`` is the system
+prediction (see ``neural._qnet``).
 """
 
 from __future__ import annotations
@@ -91,7 +92,7 @@ class SocialMLP(ValueNetwork):
         """One sample with target ``reward`` (``done``) or ``reward + gamma * max Q(next)``."""
         target = td_target(
             finite(reward, "reward"), done, next_state, self.params.gamma,
-            lambda nx: float(self._values(self._x(nx)).max()),
+            lambda nx: float(self._values(self._t(nx)).max()),
         )  # fmt: skip
         self.learn_target(state, action, target)
 
