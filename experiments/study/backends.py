@@ -14,7 +14,7 @@ loads what a run needs (``compute.warm_up``: the runner, the environments, the c
 routines) before its first run, while the driver works; ``close()`` stops workers that ``run``
 never used (a refused study, nothing left to compute). A worker gets its next run before the
 driver stores its last one (``done``: files written and synced), and a worker left with nothing
-to do is told to end at once, its exit overlapping the last runs.
+to do is stopped at once.
 The Ray backend (``--backend ray``) imports Ray only when it is used; a cluster address where
 nothing answers within ``CONNECT_TIMEOUT_S`` is refused at once, and a local Ray instance it
 starts is watched by a small process of its own that stops the instance's processes when the
@@ -105,18 +105,10 @@ class _Worker:
         child.close()
         self.task: tuple[Task, int] | None = None  # (task, attempt)
 
-    def retire(self) -> None:
-        """Tell a worker without a run to end (it exits on its own; ``join`` waits for it)."""
-        with contextlib.suppress(OSError):
-            self.conn.send(None)
-
-    def join(self, timeout: float) -> None:
-        """Wait up to ``timeout`` seconds for it to end, then kill it."""
-        self.proc.join(timeout=timeout)
-        self.kill()
-
     def kill(self) -> None:
-        """Stop at once (a worker without a run, or one whose run is abandoned)."""
+        """Stop at once: a worker without a run holds nothing (its run's temporary folder is
+        removed before its result is sent), and its own exit would spend a second or so tearing
+        down numba and the rest; or one whose run is abandoned (an error, Ctrl-C)."""
         if self.proc.is_alive():
             self.proc.kill()
         self.proc.join()
@@ -127,10 +119,8 @@ class LocalBackend:
     """``jobs`` worker processes on this machine. ``prepare``: what each worker does once before
     its first run (default: ``compute.warm_up`` where ``work`` is the ordinary run).
 
-    A worker left without a run (none is queued) is told to end at once, so that its exit (a
-    second or so of tearing down numba and the rest) overlaps the runs still computing; ``run``
-    returns without waiting for the last ones to exit, and ``close`` waits for them (the engine
-    calls it once the page is drawn)."""
+    A worker left without a run (none is queued) is stopped at once, so that the last runs and
+    what follows them (a study's page) have the CPU to themselves."""
 
     name = "local"
 
@@ -148,7 +138,6 @@ class LocalBackend:
         self.work = work
         self.prepare = prepare if prepare is not None or work is not compute_safe else warm_up
         self._started: list[_Worker] = []
-        self._retired: list[_Worker] = []
 
     def start(self) -> None:
         """Start the ``jobs`` workers now, so that they load what a run needs while the caller
@@ -158,14 +147,10 @@ class LocalBackend:
             self._started = [_Worker(ctx, self.work, self.prepare) for _ in range(self.jobs)]
 
     def close(self) -> None:
-        """Stop the workers ``start`` started and ``run`` did not take (at once: none has a
-        run), and wait for those ``run`` told to end."""
+        """Stop the workers ``start`` started and ``run`` did not take (none has a run)."""
         unused, self._started = self._started, []
-        retired, self._retired = self._retired, []
         for w in unused:
             w.kill()
-        for w in retired:
-            w.join(timeout=5)
 
     def describe(self) -> dict[str, Any]:
         return {"backend": self.name, "jobs": self.jobs, "retries": self.retries}
@@ -186,12 +171,12 @@ class LocalBackend:
         with _interrupt_says_so():
             self._run(tasks, done)
 
-    def _retire_idle(self, workers: list[_Worker]) -> None:
-        """Tell every worker without a run to end (no run is queued for it)."""
+    @staticmethod
+    def _stop_idle(workers: list[_Worker]) -> None:
+        """Stop every worker without a run (no run is queued for it)."""
         for w in [w for w in workers if w.task is None]:
             workers.remove(w)
-            w.retire()
-            self._retired.append(w)
+            w.kill()
 
     def _run(self, tasks: Sequence[Task], done: Done) -> None:
         queue: deque[tuple[Task, int]] = deque((t, 1) for t in tasks)
@@ -213,7 +198,7 @@ class LocalBackend:
                         with contextlib.suppress(OSError):  # a dead worker: seen below
                             w.conn.send((w.task[0].config, w.task[0].seed))
                 if not queue:
-                    self._retire_idle(workers)  # nothing left for them: they end meanwhile
+                    self._stop_idle(workers)  # nothing left for them
                 # the results that came in: stored now, while their workers do their next runs
                 while finished:
                     done(*finished.pop(0))
@@ -241,8 +226,7 @@ class LocalBackend:
                 done(*finished.pop(0))
             raise
         finally:
-            self._retire_idle(workers)  # the last ones end on their own; ``close`` waits
-            for w in workers:  # a run still going (an error, Ctrl-C): stopped now
+            for w in workers:  # idle now, or a run still going (an error, Ctrl-C)
                 w.kill()
             reap()  # the temporary folders of runs whose worker was killed or died
 
