@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from procs import children
 
 from experiments.analysis import drawer
 from experiments.analysis.drawer import Drawer
@@ -46,26 +47,6 @@ def fail(path: Path) -> None:
     raise ValueError(f"{path}: cannot draw this")
 
 
-def children() -> set[int]:
-    out = set()
-    for entry in os.scandir("/proc"):
-        if entry.name.isdigit():
-            try:
-                stat = Path(f"/proc/{entry.name}/stat").read_text()
-            except OSError:
-                continue
-            fields = stat[stat.rfind(")") + 2 :].split()
-            if int(fields[1]) == os.getpid() and fields[0] != "Z" and not _tracker(entry.name):
-                out.add(int(entry.name))
-    return out
-
-
-def _tracker(pid: str) -> bool:
-    """multiprocessing's resource tracker, which its first spawned process starts for good."""
-    try:
-        return b"resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes()
-    except OSError:
-        return False
 
 
 def test_a_figure_drawn_there_is_the_one_drawn_here(tmp_path):

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from procs import children
 
 from experiments.api import page_of, run_study
 from experiments.paper import results
@@ -135,27 +136,6 @@ def test_a_sweep_goes_out_longest_first_and_a_resume_orders_by_measured_walls(tm
 # -- the local backend's workers, started early -------------------------------------------------
 
 
-def children() -> set[int]:
-    """The live child processes of this one (Linux /proc)."""
-    out = set()
-    for entry in os.scandir("/proc"):
-        if entry.name.isdigit():
-            try:
-                stat = Path(f"/proc/{entry.name}/stat").read_text()
-            except OSError:
-                continue
-            fields = stat[stat.rfind(")") + 2 :].split()
-            if int(fields[1]) == os.getpid() and fields[0] != "Z" and not _tracker(entry.name):
-                out.add(int(entry.name))
-    return out
-
-
-def _tracker(pid: str) -> bool:
-    """multiprocessing's resource tracker, which its first spawned process starts for good."""
-    try:
-        return b"resource_tracker" in Path(f"/proc/{pid}/cmdline").read_bytes()
-    except OSError:
-        return False
 
 
 def echo(config, seed):

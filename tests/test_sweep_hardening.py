@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import pytest
+from procs import process_stats
 
 from experiments.api import run_study
 from experiments.cli import main
@@ -296,15 +297,7 @@ def test_the_folder_of_a_killed_worker_is_removed_by_its_retry(tmp_path, monkeyp
 
 def descendants(pid: int) -> dict[int, str]:
     """pid -> start time of every process below ``pid`` (Linux /proc)."""
-    parents = {}
-    for entry in os.scandir("/proc"):
-        if entry.name.isdigit():
-            try:
-                stat = Path(f"/proc/{entry.name}/stat").read_text()
-            except OSError:
-                continue
-            fields = stat[stat.rfind(")") + 2 :].split()
-            parents[int(entry.name)] = (int(fields[1]), fields[19])
+    parents = {p: (int(f[1]), f[19]) for p, f in process_stats().items()}
     found, todo = {}, [pid]
     while todo:
         p = todo.pop()
