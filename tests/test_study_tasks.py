@@ -179,14 +179,16 @@ def test_a_small_study_over_two_tasks_end_to_end(tmp_path):
 
 def test_the_bundled_field_comparison_spec():
     s = load_spec("field_comparison")
-    assert len(s.cells) == 120 and s.seeds == list(range(10))
+    assert len(s.cells) == 146 and s.seeds == list(range(10))
     maze = s.cell("model=xcs_advise,task=maze5,teacher=paper").config
     assert maze["run"]["env"] == "sgxcs/Maze5-v0" and maze["teacher"]["kind"] == "oracle"
     assert maze["feedback"]["method"] == "advise"
-    for task in ("buttons5_slip", "maze5"):  # the paper's teacher (the oracle) only
-        assert {c.values["teacher"] for c in s.cells if c.values["task"] == task} == {"paper"}
+    slip = {c.values["teacher"] for c in s.cells if c.values["task"] == "buttons5_slip"}
+    assert slip == {"paper"}  # the slip task: the paper's teacher only
+    inverted = s.cell("model=xcs_advise,task=maze5,teacher=inverted").config["teacher"]
+    assert inverted["kind"] == "oracle" and inverted["inverted"] is True
     pairs = contrast_pairs(s.contrasts, s.cells)  # the price of not knowing, per task, teacher
-    assert len(pairs) == 80 and all(
+    assert len(pairs) == 100 and all(
         a.values["task"] == b.values["task"] and a.values["teacher"] == b.values["teacher"]
         for _, a, b in pairs
     )
