@@ -20,6 +20,9 @@ microsecond, as long as a short span) are scaled by their run's CPU time over it
 
 ``--plain N`` (a before/after pair): only the plain run, N times per config in one process after
 the warm-up, each run's time (by ``--clock``) and their median; no compiled spans, no cProfile.
+
+``--calls``: only the run under cProfile, its function calls a step (Python's and the compiled
+entry points'): a count, the same on any machine, for what a change removes.
 """
 
 from __future__ import annotations
@@ -148,6 +151,29 @@ def plain(name: str, problems: int, seed: int, repeats: int, clock: str = "wall"
     return {"config": name, "steps": steps, "times": times}
 
 
+def calls(name: str, problems: int, seed: int) -> dict:
+    """Function calls a step of one run under cProfile: all of them, and the compiled entry
+    points' (deterministic: the same config and seed make the same calls)."""
+    from experiments.run import config as cfg
+    from sgxcs.xcs import warm_up
+
+    warm_up()
+    config = cfg.load(name, [f"run.problems={problems}"])
+    _run(cfg.load(name, ["run.problems=20"]), seed + 1)
+    prof = cProfile.Profile()
+    prof.enable()
+    _, _, steps = _run(config, seed)
+    prof.disable()
+    total = compiled = 0
+    for (_file, _line, fn), (_cc, nc, _tt, _ct, _callers) in pstats.Stats(
+        prof
+    ).stats.items():  # type: ignore[attr-defined]
+        total += nc
+        if fn.startswith("<built-in method sgxcs."):
+            compiled += nc
+    return {"config": name, "steps": steps, "calls": total / steps, "compiled": compiled / steps}
+
+
 def table(results: list[dict]) -> str:
     head = "| part | " + " | ".join(r["config"] for r in results) + " |"
     rule = "|---|" + "---|" * len(results)
@@ -176,10 +202,18 @@ def main(argv: list[str] | None = None) -> int:
                    "(a machine that other work shares)")  # fmt: skip
     p.add_argument("--plain", type=int, default=0, metavar="N",
                    help="only the plain run, N times per config (a before/after pair)")
+    p.add_argument("--calls", action="store_true",
+                   help="only the function calls a step, counted under cProfile")
     args = p.parse_args(argv)
     if args.plain < 0 or args.problems < 1:
         p.error(f"--plain {args.plain} / --problems {args.problems}: expected N >= 0, >= 1")
     sys.path.insert(0, str(Path.cwd()))
+    if args.calls:
+        for c in args.configs:
+            r = calls(c, args.problems, args.seed)
+            print(f"{c}: {r['calls']:.2f} calls a step, {r['compiled']:.2f} of them compiled "
+                  f"entry points ({r['steps']} steps)", flush=True)  # fmt: skip
+        return 0
     if args.plain:
         import statistics
 

@@ -20,6 +20,7 @@ import numpy as np
 from .checks import known_fields
 from .contingency import CountContingency
 from .guided import READINGS
+from .guided_learn import learn_pair
 from .protocols import Contingency, Model, Prediction, check_model
 from .xcs import XCS
 
@@ -305,24 +306,36 @@ class SociallyGuidedAgent:
         if self._action is None:
             raise RuntimeError("feedback() before step()")
         if learn:  # line 15
+            s_state = self._s_state
+            if s_state is not None and self._xcs_pair and (
+                done or self.config.social_mode == "reward"
+            ):  # lines 15-18 with one set of checks (XCS and XCS, a single-step social update)
+                learn_pair(self.task_model, self.social_model, self._t_state, self._action,
+                           reward, next_task_state, done, s_state, ga=ga)  # fmt: skip
+                if done:
+                    self._ended(s_state)
+                self._action = None
+                return
             self.task_model.learn(self._t_state, self._action, reward, next_task_state, done,
                                   ga=ga)  # fmt: skip
             if self._s_state is not None:  # lines 17-18
                 if done:
-                    made = self._s_key
-                    key = made[1] if made is not None and made[0] is self._s_state else (
-                        _key(self._s_state)
-                    )  # fmt: skip
-                    ends = self._terminal.get(key)
-                    if ends is None:
-                        ends = self._terminal[key] = np.zeros(self.n_actions, dtype=bool)
-                    ends[self._action] = True
+                    self._ended(self._s_state)
                 if self.config.social_mode == "reward" or done:
                     # single-step: the social model predicts the immediate reward (the paper)
                     self.social_model.learn(self._s_state, self._action, reward, None, True)
                 else:
                     self._learn_social(reward, next_task_state)
         self._action = None
+
+    def _ended(self, s_state: Any) -> None:
+        """The action taken ended a problem from ``s_state`` (the "terminal" reading's table)."""
+        made = self._s_key
+        key = made[1] if made is not None and made[0] is s_state else _key(s_state)
+        ends = self._terminal.get(key)
+        if ends is None:
+            ends = self._terminal[key] = np.zeros(self.n_actions, dtype=bool)
+        ends[self._action] = True
 
     def _learn_social(self, reward: float, next_task_state: np.ndarray) -> None:
         """Line 18 in the "qvalue" mode before the end of a problem (``feedback`` makes the

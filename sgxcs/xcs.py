@@ -35,16 +35,11 @@ from .cycle import (
 from .files import write_text_atomic
 from .ga import ga_array, ga_params
 from .guided import _GUIDED_ACT
+from .guided_learn import learn_pair
 from .population import META_MACRO, META_MICRO, Population
 from .protocols import Model, Prediction
 from .random import new_state, state_to_list
-from .rules import (
-    Rule,
-    _bits_string,
-    condition_string,
-    format_rules,
-    parse_condition,
-)
+from .rules import Rule, _bits_string, condition_string, format_rules, parse_condition
 from .update import update_array, update_params
 
 FORMAT, FORMAT_VERSION = validate.FORMAT, validate.FORMAT_VERSION
@@ -494,7 +489,8 @@ def warm_up() -> None:
     signal = np.array([1, 0, 1], dtype=np.int8)
     social.learn(signal, 0, 1.0, None, True)
     boot = (True, 0, 1.0, False, 20.0, 10.0, True, False, 1.0)
-    x.act_guided(s, True, social, signal, np.zeros(2, dtype=np.bool_), boot)
+    a, _ = x.act_guided(s, True, social, signal, np.zeros(2, dtype=np.bool_), boot)
+    learn_pair(x, social, s, a, 1.0, None, True, signal)  # both models' last step: one call
 
 
 __all__ = ["XCS", "Rule", "format_rules", "condition_string", "parse_condition", "warm_up"]
