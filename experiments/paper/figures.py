@@ -184,6 +184,41 @@ def draw_convergence(path: Path, models: Sequence[Model], summary: dict[str, Any
     save_png(fig, path)
 
 
+#: Figures 3-5 the drawer's process draws (``send_curves``); this one draws the others with
+#: Figure 2 (two each: Figure 2 is a box plot, cheap beside a curve figure).
+THERE = ("reward", "macro")
+
+
+def send_curves(
+    root: Path,
+    models: Sequence[Model],
+    runs: dict[str, list[RunData]],
+    smooth: int,
+    drawer: Drawer,
+) -> None:
+    """Hand the drawer its Figures 3-5 (``THERE``): they need the runs only, so they go as soon
+    as the runs are read, and are drawn there while this process makes Table 2, the summary
+    and the other figures."""
+    for metric in THERE:
+        figure = curve_figure(models, runs, metric, smooth)
+        drawer.draw(draw_curve_figure, Path(root) / CURVES[metric][0], figure)
+
+
+def draw_here(
+    root: Path,
+    models: Sequence[Model],
+    runs: dict[str, list[RunData]],
+    summary: dict[str, Any],
+    smooth: int,
+) -> None:
+    """Figure 2 and the Figures 3-5 ``send_curves`` leaves to this process."""
+    root = Path(root)
+    draw_convergence(root / FIG2, models, summary)
+    for metric in CURVES:
+        if metric not in THERE:
+            draw_curves(root / CURVES[metric][0], models, runs, metric, smooth)
+
+
 def draw_all(
     root: Path,
     models: Sequence[Model],
@@ -193,19 +228,14 @@ def draw_all(
     drawer: Drawer | None = None,
 ) -> list[Path]:
     """Figures 2-5 into ``root``; returns their paths. With a ``drawer``, two of Figures 3-5
-    are drawn in its process while this one draws the others."""
+    are drawn in its process while this one draws the others (``experiments.paper.reproduce``
+    sends them earlier still: ``send_curves`` as soon as the runs are read)."""
     root = Path(root)
     out = [root / FIG2] + [root / name for name, _, _ in CURVES.values()]
     with contextlib.ExitStack() as stack:
         if drawer is None:
             drawer = stack.enter_context(Drawer(in_process=True))
-        here = list(CURVES)[:1]  # Figure 3 here with Figure 2, Figures 4 and 5 there
-        for metric, (name, _, _) in CURVES.items():
-            if metric not in here:
-                drawer.draw(draw_curve_figure, root / name, curve_figure(models, runs, metric,
-                                                                         smooth))  # fmt: skip
-        draw_convergence(root / FIG2, models, summary)
-        for metric in here:
-            draw_curves(root / CURVES[metric][0], models, runs, metric, smooth)
+        send_curves(root, models, runs, smooth, drawer)
+        draw_here(root, models, runs, summary, smooth)
         drawer.wait()
     return out

@@ -73,7 +73,9 @@ def redraw(
     ``timing``, when given, is called once everything but the report is written; what it
     returns is written to ``timing.json`` (else the one found there is used) for the report.
     Two of the figures are drawn in a second process (``experiments.analysis.drawer``), started
-    first (or already, by ``warm``): it loads matplotlib while this one reads the runs.
+    first (or already, by ``warm``): it loads matplotlib while this one reads the runs, and
+    gets its figures as soon as the runs are read (``figures.send_curves``), before Table 2,
+    the summary and the other figures are made here.
     """
     from experiments.paper import figures, report, table2
 
@@ -89,10 +91,13 @@ def redraw(
         runs = results.load_runs(root, manifest, window)
         if not any(runs.values()):
             raise ValueError(f"{root}: no completed run yet")
+        models = results.models_of(manifest)
+        figures.send_curves(root, models, runs, smooth, drawer)  # drawn there from now on
         table2_text, check = table2.table2(root, manifest)
         summary = results.summarize(manifest, runs, window, smooth, check)
         write_text_atomic(root / "summary.json", json.dumps(summary, indent=2) + "\n")
-        figures.draw_all(root, results.models_of(manifest), runs, summary, smooth, drawer)
+        figures.draw_here(root, models, runs, summary, smooth)
+        drawer.wait()
     write_text_atomic(root / table2.TABLE2, table2_text)
     times = stored
     if timing is not None:
