@@ -31,7 +31,10 @@ def _separate(task, social, state, action, reward, next_state, done, signal, *, 
     social.learn(signal, action, reward, None, True)
 
 
-PATHS = {"pair": ("sgxcs.agent", "learn_pair", _separate)}
+#: path: (module, object in it or "", attribute, the attribute's stand-in when the path is off)
+PATHS = {
+    "pair": ("sgxcs.agent", "", "learn_pair", _separate),
+}
 
 
 #: a span longer than this (ns) was cut by the scheduler: left out of the spans' sum
@@ -84,8 +87,10 @@ def main(argv: list[str] | None = None) -> int:
     from experiments.run import config as cfg
     from sgxcs.xcs import warm_up
 
-    module_name, attr, off = PATHS[args.path]
+    module_name, holder, attr, off = PATHS[args.path]
     module = importlib.import_module(module_name)
+    if holder:
+        module = getattr(module, holder)
     on = getattr(module, attr)
     warm_up()
     config = cfg.load(args.config, [f"run.problems={args.problems}"])
