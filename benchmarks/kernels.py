@@ -11,11 +11,15 @@ arguments, after a copy of every XCS population and random state. Then:
 
 - each routine of a step is timed in a compiled loop on that copy (the Task Model's): match set,
   prediction array, action set, the rows of a remembered [A] after a GA's moves
-  (``member_rows``) and by uid (``rows_of``), INSERT IN POPULATION's identical row, and a GA
-  child's INSERT + DELETE FROM POPULATION; in µs per call and as a share of one ``act_step``;
+  (``member_rows``) and by uid (``rows_of``), INSERT IN POPULATION's identical row, a GA
+  child's INSERT + DELETE FROM POPULATION, and a whole RUN GA in an [A] (made due: two
+  children, their INSERTs and DELETEs); in µs per call and as a share of one ``act_step``;
 - the recorded calls are replayed from the copy as the Python side makes them (the compiled part
   of the run), per entry point, best of --repeat, and checked to end in the populations the run
   ended in.
+
+``--clock cpu`` (a machine other work shares): the routines timed by the process's CPU time,
+and the replay's spans scaled by its CPU time over its wall time.
 
 To compare two versions of the code, run it in both checkouts (``cd other && python
 benchmarks/kernels.py``, or ``PYTHONPATH=other``), back to back: the same CONFIG, seed and
@@ -36,7 +40,7 @@ from experiments.run import config as run_config
 from experiments.run.build import build
 from experiments.run.loop import iterate
 from sgxcs import cycle, guided
-from sgxcs.ga import delete_from_population, ga_from
+from sgxcs.ga import delete_from_population, ga_from, run_ga
 from sgxcs.population import (
     META_MACRO,
     action_set,
@@ -156,17 +160,31 @@ def time_child(T, ga, rng, reps):
     return k
 
 
-def best_of(repeat, restore, f, *args) -> float:
+@njit
+def time_ga(T, states, ga, rng, reps):
+    """RUN GA in [A] of a state, made due (its two children, their INSERTs and DELETEs), [A]
+    formed again each time from the population as the GAs before left it."""
+    P = columns(T)
+    g = ga_from(ga)
+    k = 0
+    for r in range(reps):
+        s = r % states.shape[0]
+        aset = action_set(P, match_set(P, states[s]), s % g.n_actions)
+        k += run_ga(P, aset, states[s], 1_000_000_000 + r * 1000, g, rng)
+    return k
+
+
+def best_of(repeat, restore, f, *args, clock=time.perf_counter) -> float:
     """The shortest of ``repeat`` timed calls (after one untimed), the state restored before
-    each."""
+    each, by ``clock``."""
     restore()
     f(*args)
     times = []
     for _ in range(repeat):
         restore()
-        start = time.perf_counter()
+        start = clock()
         f(*args)
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
     restore()
     return min(times)
 
@@ -237,8 +255,10 @@ def restorer(models, snapshots):
     return restore
 
 
-def replay(models, calls, entries):
-    """The recorded calls, in order, on the models' current state; seconds per entry point."""
+def replay(models, calls, entries, cpu=False):
+    """The recorded calls, in order, on the models' current state; seconds per entry point
+    (``cpu``: each call's wall span scaled by the replay's CPU time over its wall time, the
+    time the process waited for a core left out)."""
     bound = []
     for entry, _k, binds, args in calls:
         a = list(args)
@@ -247,10 +267,14 @@ def replay(models, calls, entries):
         bound.append((entries[entry].call, entry, tuple(a)))
     spent = dict.fromkeys(entries, 0.0)
     clock = time.perf_counter
+    wall, cpu_start = clock(), time.process_time()
     for f, entry, a in bound:
         start = clock()
         f(*a)
         spent[entry] += clock() - start
+    if cpu:
+        scale = (time.process_time() - cpu_start) / (clock() - wall)
+        spent = {entry: seconds * scale for entry, seconds in spent.items()}
     return spent
 
 
@@ -262,8 +286,15 @@ def main() -> None:
     ap.add_argument("--problems", type=int, default=4000, help="problems before the snapshot")
     ap.add_argument("--replay", type=int, default=2000, help="problems recorded and replayed")
     ap.add_argument("--repeat", type=int, default=5, help="timed repeats (best taken)")
+    ap.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="cpu: CPU time, for a machine that other work shares",
+    )
     args = ap.parse_args()
 
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     warm_up()
     models, snapshots, calls, finals, states = record(
         args.config, args.overrides, args.seed, args.problems, args.replay
@@ -275,7 +306,7 @@ def main() -> None:
     runs = []
     for _ in range(args.repeat + 1):
         restore()
-        runs.append(replay(models, calls, entries))
+        runs.append(replay(models, calls, entries, args.clock == "cpu"))
     exact = all(
         all(np.array_equal(a, b) for a, b in zip(m.population.packed, final))
         for m, final in zip(models, finals)
@@ -290,7 +321,8 @@ def main() -> None:
           f"{model.population.n_macro} macro / {model.population.n_micro} micro-classifiers; "
           f"{args.replay} problems replayed ({len(calls)} calls), end state "
           f"{'identical to the run' if exact else 'DIFFERENT from the run'}")  # fmt: skip
-    print(f"\nreplay (best of {args.repeat}): {sum(best.values()):.3f} s compiled")
+    total = sum(best.values())
+    print(f"\nreplay (best of {args.repeat}, {args.clock} clock): {total:.3f} s compiled")
     for entry in entries:
         if counts[entry]:
             per = best[entry] / counts[entry] * 1e6
@@ -317,6 +349,7 @@ def main() -> None:
         ("rows_of [A]", len(sets) * reps, time_rows_of, (T, sets, reps)),
         ("find_identical", 4000, time_find_identical, (T, 4000)),
         ("GA child: insert + delete", 500, time_child, (T, ga, model.rng, 500)),
+        ("GA in [A] (2 children), made due", 500, time_ga, (T, states, ga, model.rng, 500)),
     ]  # fmt: skip
     print(f"\nroutines on the snapshot (best of {args.repeat}; an act_step call: {step_us:.2f} µs)")
     for label, n, f, fargs in rows:
@@ -326,11 +359,11 @@ def main() -> None:
                 restore()
                 remove(columns(T), 0)  # as a GA's deletion would: the last row moves to row 0
 
-            seconds = best_of(args.repeat, moved, f, *fargs)
+            seconds = best_of(args.repeat, moved, f, *fargs, clock=clock)
         else:
-            seconds = best_of(args.repeat, restore, f, *fargs)
+            seconds = best_of(args.repeat, restore, f, *fargs, clock=clock)
         per = seconds / n * 1e6
-        print(f"  {label:28s} {per:8.3f} µs  {per / step_us:6.1%} of act_step")
+        print(f"  {label:33s} {per:8.3f} µs  {per / step_us:6.1%} of act_step")
 
 
 if __name__ == "__main__":

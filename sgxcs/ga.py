@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from .config import CROSSOVERS, MUTATIONS, SELECTIONS, XCSConfig
-from .population import DONT_CARE, META_MACRO, META_MICRO, insert_in_population, remove
+from .population import DONT_CARE, META_MACRO, META_MICRO, insert_summing, remove
 from .random import below, normal, uniform
 
 SEL_ROULETTE, SEL_TOURNAMENT = 0, 1
@@ -117,31 +117,66 @@ def deletion_vote(P, i: int, mean_fitness: float, theta_del: float, delta: float
 def delete_from_population(P, g: GAParams, rng, rows: np.ndarray) -> int:
     """DELETE FROM POPULATION: while Σnum > N, remove one micro-classifier chosen by roulette
     on the deletion vote. Row numbers held in ``rows`` are kept valid (-1 once removed).
-    Returns the number of micro-classifiers removed.
+    Returns the number of micro-classifiers removed (``deletion`` with nothing known)."""
+    if P.meta[META_MICRO] <= g.N:
+        return 0
+    return deletion(P, g, rng, rows, np.empty((2, P.fit.shape[0])), 0)[0]
 
-    The roulette's running sum of the votes, in row order, is the one their total is summed
-    with: it is kept as the total is formed, and the wheel only compares."""
-    fit, num, meta = P.fit, P.num, P.meta
+
+@njit(cache=True)
+def deletion(P, g: GAParams, rng, rows: np.ndarray, sums: np.ndarray, known: int):
+    """``delete_from_population`` given ``sums[0][:known]``, the running sums of F in row order
+    of the rows ``0 .. known-1``, which no write to F, row move or removal has changed since they
+    were formed (a caller that only appended rows or changed numerosities passes the ``known``
+    this returned, else 0). Returns the micro-classifiers removed and the new ``known``.
+
+    The mean fitness sums F in row order, and the roulette's wheel is the running sum of the
+    votes in row order: both are serial float sums, kept exactly as they were (a sum in another
+    order is another result). What is saved: F's running sums over the rows left alone since
+    the last deletion (a GA's second child's deletion after its first one's), and the wheel's
+    linear scan, replaced by a binary search on the
+    running sums, which never decrease while every vote is >= 0 (else the scan as it was)."""
+    fit, aset, exp, num, meta = P.fit, P.aset, P.exp, P.num, P.meta
+    prefix, running = sums[0], sums[1]
+    theta_del, delta = g.theta_del, g.delta
     removed = 0
     while meta[META_MICRO] > g.N:
         n = meta[META_MACRO]
-        mean_fitness = 0.0
-        for i in range(n):
+        mean_fitness = prefix[known - 1] if known > 0 else 0.0
+        for i in range(known, n):
             mean_fitness += fit[i]
+            prefix[i] = mean_fitness
+        known = n
         mean_fitness /= meta[META_MICRO]
-        running = np.empty(n)
         total = 0.0
-        for i in range(n):
-            total += deletion_vote(P, i, mean_fitness, g.theta_del, g.delta)
+        ordered = True  # the running sums never decrease (every vote >= 0, none NaN)
+        for i in range(n):  # deletion_vote, inline (a call given P costs: see Columns)
+            vote = aset[i] * num[i]
+            micro_fitness = fit[i] / num[i]
+            if exp[i] > theta_del and micro_fitness < delta * mean_fitness:
+                vote = vote * mean_fitness / micro_fitness
+            ordered &= vote >= 0.0
+            total += vote
             running[i] = total
         choice = uniform(rng) * total
         victim = n - 1
-        for i in range(n):
-            if running[i] > choice:
-                victim = i
-                break
+        if ordered:  # the first row whose running sum exceeds choice, by bisection
+            lo, hi = 0, n
+            while lo < hi:
+                mid = (lo + hi) >> 1
+                if running[mid] > choice:
+                    hi = mid
+                else:
+                    lo = mid + 1
+            if lo < n:
+                victim = lo
+        else:
+            for i in range(n):
+                if running[i] > choice:
+                    victim = i
+                    break
         if num[victim] > 1:
-            num[victim] -= 1
+            num[victim] -= 1  # F unchanged: its running sums stay known
             meta[META_MICRO] -= 1
         else:
             moved = remove(P, victim)
@@ -150,8 +185,9 @@ def delete_from_population(P, g: GAParams, rng, rows: np.ndarray) -> int:
                     rows[r] = -1
                 elif moved >= 0 and rows[r] == moved:
                     rows[r] = victim
+            known = victim  # the rows from the victim's on changed
         removed += 1
-    return removed
+    return removed, known
 
 
 # -- subsumption -----------------------------------------------------------------------------
@@ -407,6 +443,10 @@ def run_ga(P, aset_idx: np.ndarray, x: np.ndarray, t: int, g: GAParams, rng) -> 
         if g.self_adaptive:
             c_mu[k] = adapt_rate(c_mu[k], rng)
         c_act[k] = mutate(children[k], c_act[k], x, c_mu[k], g, rng)
+    # F's running sums, and the votes', for the two deletions: a child's INSERT runs F's in its
+    # search (``insert_summing``), the second one only from the first deletion's victim on
+    sums = np.empty((2, cond.shape[0]))
+    known = 0
     for k in range(2):
         subsumer = -1
         if g.do_ga_subsumption:
@@ -421,10 +461,9 @@ def run_ga(P, aset_idx: np.ndarray, x: np.ndarray, t: int, g: GAParams, rng) -> 
             num[subsumer] += 1
             P.meta[META_MICRO] += 1
         else:
-            insert_in_population(
-                P, children[k], c_act[k], c_pred[k], c_err[k], c_fit[k], c_as[k], t, c_mu[k]
-            )
-        delete_from_population(P, g, rng, tracked)
+            known = insert_summing(P, children[k], c_act[k], c_pred[k], c_err[k], c_fit[k],
+                                   c_as[k], t, c_mu[k], sums[0], known)[1]  # fmt: skip
+        known = deletion(P, g, rng, tracked, sums, known)[1]
     return True
 
 

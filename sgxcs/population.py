@@ -313,8 +313,8 @@ def find_identical(P, cond_row: np.ndarray, action: int) -> int:
                 return i
         return -1
     c0, v0 = condition_words(cond_row, 0)
-    for i in range(n):  # the three tests in one (``&``, not ``and``): rarely true
-        if (act[i] == action) & (care[i, 0] == c0) & (value[i, 0] == v0):
+    for i in range(n):  # the care word first: one test a row, rarely true (few rows share it)
+        if care[i, 0] == c0 and (act[i] == action) & (value[i, 0] == v0):
             same = True
             for w in range(1, words):  # conditions over more than 64 inputs
                 c, v = condition_words(cond_row, w)
@@ -336,6 +336,37 @@ def insert_in_population(P, cond_row, action, p, e, f, a_s, timestamp, mu) -> in
         P.meta[META_MICRO] += 1
         return i
     return append(P, cond_row, action, p, e, f, a_s, 0, timestamp, 1, mu)
+
+
+@njit(cache=True)
+def insert_summing(P, cond_row, action, p, e, f, a_s, timestamp, mu, prefix, known):
+    """``insert_in_population`` whose search for an identical row also runs the running sums of
+    F in row order, ``prefix``, on from row ``known`` (rows ``0 .. known-1`` hold them already)
+    to the last live row: the sums DELETE FROM POPULATION forms next (``ga.deletion``), made in
+    the same pass as the search (the serial sum's latency, not the comparisons, sets the pace).
+    Returns the row and how many rows' sums are known now."""
+    act, care, value, fit, meta = P.act, P.care, P.value, P.fit, P.meta
+    n = meta[META_MACRO]
+    if care.shape[1] != 1:  # no inputs, or over 64: the search as it is
+        return insert_in_population(P, cond_row, action, p, e, f, a_s, timestamp, mu), known
+    c0, v0 = condition_words(cond_row, 0)
+    found = -1
+    for i in range(known):  # these rows' sums are known: the search alone
+        if care[i, 0] == c0 and (act[i] == action) & (value[i, 0] == v0):
+            found = i
+            break
+    total = prefix[known - 1] if known > 0 else 0.0
+    for i in range(known, n):
+        total += fit[i]
+        prefix[i] = total
+        if care[i, 0] == c0 and found < 0 and (act[i] == action) & (value[i, 0] == v0):
+            found = i
+    known = max(known, n)
+    if found >= 0:
+        P.num[found] += 1
+        meta[META_MICRO] += 1
+        return found, known
+    return append(P, cond_row, action, p, e, f, a_s, 0, timestamp, 1, mu), known
 
 
 @njit(cache=True)
