@@ -149,6 +149,13 @@ def _strict_rows(raw: np.ndarray, ncols: int, mode: int, explore: np.ndarray,
 _WORDS = (np.frombuffer(b"explore", dtype=np.uint8), np.frombuffer(b"exploit", dtype=np.uint8))
 
 
+def load_compiled() -> None:
+    """Load ``_strict_rows`` from numba's cache now (the first compiled call of a process also
+    starts numba's machinery: ~0.4 s, CPU), e.g. while a study's last runs compute."""
+    _strict_rows(np.frombuffer(b"0,explore,0,0,0,0,0,0\n", dtype=np.uint8), len(COLUMNS),
+                 _MODE, *_WORDS)  # fmt: skip
+
+
 def _parse(data: bytes) -> np.ndarray | None:
     """The rows as an (n, 8) float64 array with the mode as 0 (explore) / 1 (exploit), or None
     where the file is not the header and rows of integers the runner writes (or has no row)."""

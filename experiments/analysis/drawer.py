@@ -1,15 +1,15 @@
 """A second process that draws figures while this one goes on (a page's figures cost seconds of
 matplotlib each, and a page is drawn once every run is done, when every CPU is free).
 
-``Drawer`` starts one spawned process at once (it imports matplotlib and the modules named while
-the caller reads its runs; ``prestart`` starts the next one earlier still, while a study's last
-runs compute, and ``take`` takes it), takes figures as ``draw(function, *args)`` (a module-level
-function and plain data: arrays, strings, paths) and ``wait()`` returns once every one is drawn,
-raising the first error a drawing raised. It is set up as the study engine's workers are: it dies
-with this process, leaves Ctrl-C to it, and is stopped (killed if it must be) when the block ends
-however it ends. Where there is one CPU, or the process cannot be started or dies, the figures
-are drawn here instead: a figure is the same bytes wherever it is drawn (the same function on
-the same data).
+``Drawer`` starts one spawned process at once (it imports matplotlib and the modules named
+while the caller reads its runs; ``prestart`` starts the next ones earlier still, while a
+study's last runs compute, and ``take`` takes them, one each), takes figures as
+``draw(function, *args)`` (a module-level function and plain data: arrays, strings, paths) and
+``wait()`` returns once every one is drawn, raising the first error a drawing raised. It is set
+up as the study engine's workers are: it dies with this process, leaves Ctrl-C to it, and is
+stopped (killed if it must be) when the block ends however it ends. Where there is one CPU, or
+the process cannot be started or dies, the figures are drawn here instead: a figure is the same
+bytes wherever it is drawn (the same function on the same data).
 """
 
 from __future__ import annotations
@@ -31,12 +31,19 @@ from experiments.study.workers import cpu_count, init_worker
 WARM = ("matplotlib.figure", "matplotlib.backends.backend_agg")
 
 
-def warm_imports(modules: Sequence[str]) -> threading.Thread:
+def warm_imports(
+    modules: Sequence[str], first: Callable[[], object] | None = None
+) -> threading.Thread:
     """Import ``modules`` in a background thread (a page's drawing modules: matplotlib, scipy's
     statistics, ~2 s), while this process waits for its last runs and a CPU is free; one that
-    fails to import is left to the page, which then says why."""
+    fails to import is left to the page, which then says why. ``first``, where given, is called
+    before them (e.g. compiled code the page needs before any module: ``columns.load_compiled``);
+    one that fails is left to the page too."""
 
     def load() -> None:
+        if first is not None:
+            with contextlib.suppress(Exception):
+                first()
         for name in modules:
             with contextlib.suppress(Exception):
                 importlib.import_module(name)
@@ -80,29 +87,41 @@ def _portable(e: Exception) -> Exception:
         return RuntimeError(f"drawing a figure: {text}")
 
 
-#: Processes ``prestart`` started for the next ``take`` of the same modules.
-_SPARE: dict[tuple[str, ...], Drawer] = {}
+#: Processes ``prestart`` started for the next ``take`` of the same modules, oldest first.
+_SPARE: dict[tuple[str, ...], list[Drawer]] = {}
 
 
-def prestart(warm: Sequence[str] = ()) -> Callable[[], None]:
-    """Start the process of the next ``take(warm)`` now (a study's last runs are computing: a
-    CPU is free meanwhile); returns what stops it if it is never taken (a study stopped before
-    its page is drawn)."""
+def prestart(warm: Sequence[str] = (), count: int = 1) -> Callable[[], None]:
+    """Start the processes of the next ``count`` ``take(warm)`` now (a study's last runs are
+    computing: a CPU is free meanwhile), those already started counted; returns what stops
+    them if they are never taken (a study stopped before its page is drawn)."""
     key = tuple(warm)
-    spare = _SPARE.get(key) or Drawer(warm)
-    _SPARE[key] = spare
+    spares = _SPARE.setdefault(key, [])
+    spares.extend(Drawer(warm) for _ in range(count - len(spares)))
+    started = list(spares)
 
     def drop() -> None:
-        if _SPARE.get(key) is spare:  # not taken
-            del _SPARE[key]
-            spare.close()
+        left = _SPARE.get(key, [])
+        for spare in started:
+            if any(spare is d for d in left):  # not taken
+                left.remove(spare)
+                spare.close()
+        if not left:
+            _SPARE.pop(key, None)
 
     return drop
 
 
 def take(warm: Sequence[str] = ()) -> Drawer:
-    """A ``Drawer`` of these modules: the one ``prestart`` started, else a new one."""
-    return _SPARE.pop(tuple(warm), None) or Drawer(warm)
+    """A ``Drawer`` of these modules: the oldest one ``prestart`` started, else a new one."""
+    key = tuple(warm)
+    spares = _SPARE.get(key)
+    if not spares:
+        return Drawer(warm)
+    spare = spares.pop(0)
+    if not spares:
+        del _SPARE[key]
+    return spare
 
 
 class Drawer:

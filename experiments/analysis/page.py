@@ -10,6 +10,7 @@ from typing import Any
 from experiments.analysis import contrasts as contrast
 from experiments.analysis import report
 from experiments.analysis import tables as table
+from experiments.analysis.columns import load_compiled
 from experiments.analysis.drawer import warm_imports
 from experiments.study import folder as layout
 from experiments.study.spec import Cell
@@ -24,8 +25,9 @@ DRAWING = ("scipy.stats", "experiments.analysis.plots")
 
 
 def warm() -> None:
-    """Import what the page draws with, in the background (``Page.warm``)."""
-    warm_imports(DRAWING)
+    """Load the runs' compiled reader and import what the page draws with, in the background
+    (``Page.warm``)."""
+    warm_imports(DRAWING, first=load_compiled)
 
 
 def redraw(root: Path, timing=None) -> dict[str, Any]:

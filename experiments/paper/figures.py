@@ -11,9 +11,11 @@
   panel draws every model on one set of axes.
 
 Every PNG is written atomically (``sgxcs.files.write_atomic``). Figures 3-5 are computed here
-(``curve_figure``: plain data) and drawn by ``draw_curve_figure``, which a second process may run
-(``experiments.analysis.drawer``): this module imports no more than matplotlib and the
-statistics, so that process starts in a moment.
+(``curve_figure``: plain data) and drawn by ``draw_curve_figure``, Figure 2 by
+``draw_convergence_figure`` from the models' keys and labels and the summary: functions another
+process runs (``experiments.analysis.drawer``; ``send_curves``, ``send_convergence``). This
+module imports matplotlib only where it draws, so that a page's own process, which draws
+nothing, never loads it.
 """
 
 from __future__ import annotations
@@ -24,11 +26,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from experiments.analysis import stats
 from experiments.analysis.drawer import Drawer
-from experiments.analysis.plots import save_png
 
 if TYPE_CHECKING:
     from experiments.paper.results import Model, RunData
@@ -44,6 +44,15 @@ FIGURES = (FIG2,) + tuple(v[0] for v in CURVES.values())
 
 def colours(models: Sequence[Model]) -> dict[str, str]:
     return {m.key: f"C{i % 10}" for i, m in enumerate(models)}
+
+
+def _matplotlib():
+    """matplotlib's ``Figure`` and the PNG writer, imported where a figure is drawn."""
+    from matplotlib.figure import Figure
+
+    from experiments.analysis.plots import save_png
+
+    return Figure, save_png
 
 
 def panels(models: Sequence[Model]) -> list[tuple[str, list[Model]]]:
@@ -102,6 +111,7 @@ def curve_figure(
 
 def draw_curve_figure(path: Path, figure: dict[str, Any]) -> None:
     """Draw a figure ``curve_figure`` gave into ``path``."""
+    Figure, save_png = _matplotlib()
     layout = figure["panels"]
     ncols = min(len(layout), 3)
     nrows = -(-len(layout) // ncols)
@@ -134,14 +144,24 @@ def draw_curves(
 
 
 def draw_convergence(path: Path, models: Sequence[Model], summary: dict[str, Any]) -> None:
+    """Figure 2 into ``path``."""
+    draw_convergence_figure(path, [(m.key, m.label) for m in models], summary)
+
+
+def draw_convergence_figure(
+    path: Path, labels: Sequence[tuple[str, str]], summary: dict[str, Any]
+) -> None:
+    """Figure 2 into ``path`` from the models' (key, label) pairs, in order, and the summary:
+    plain data, so that another process may draw it."""
+    Figure, save_png = _matplotlib()
     problems = summary["problems"]
     horizon = summary["never_converged_counts_as"]
-    fig = Figure(figsize=(max(4.5, 1.6 * len(models) + 2), 4.8), layout="constrained")
+    fig = Figure(figsize=(max(4.5, 1.6 * len(labels) + 2), 4.8), layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
-    col = colours(models)
+    col = {key: f"C{i % 10}" for i, (key, _) in enumerate(labels)}  # as ``colours``
     data, positions = [], []
-    for i, m in enumerate(models):
-        values = summary["models"][m.key]["problems_to_convergence"]
+    for i, (key, _) in enumerate(labels):
+        values = summary["models"][key]["problems_to_convergence"]
         if not values:
             continue
         v = np.array(stats.horizon_values(values, problems), dtype=float)
@@ -149,10 +169,10 @@ def draw_convergence(path: Path, models: Sequence[Model], summary: dict[str, Any
         positions.append(i)
         jitter = np.linspace(-0.12, 0.12, len(v)) if len(v) > 1 else np.zeros(1)
         never = np.array([x is None for x in values])
-        ax.scatter(i + jitter[~never], v[~never], s=16, color=col[m.key], zorder=3)
+        ax.scatter(i + jitter[~never], v[~never], s=16, color=col[key], zorder=3)
         if never.any():
             ax.scatter(i + jitter[never], v[never], s=22, facecolors="none",
-                       edgecolors=col[m.key], zorder=3)  # fmt: skip
+                       edgecolors=col[key], zorder=3)  # fmt: skip
     if data:
         ax.boxplot(data, positions=positions, widths=0.45, showfliers=False,
                    medianprops={"color": "black"})  # fmt: skip
@@ -160,7 +180,7 @@ def draw_convergence(path: Path, models: Sequence[Model], summary: dict[str, Any
     ax.text(-0.55, horizon, f"never converged: drawn at {horizon}", fontsize=7, ha="left",
             va="bottom", color="grey")  # fmt: skip
     # significance brackets, stacked above the horizon
-    index = {m.key: i for i, m in enumerate(models)}
+    index = {key: i for i, (key, _) in enumerate(labels)}
     step = 0.07 * horizon
     level = horizon * 1.06
     for t in sorted(summary["tests"], key=lambda t: abs(index[t["a"]] - index[t["b"]])):
@@ -171,8 +191,8 @@ def draw_convergence(path: Path, models: Sequence[Model], summary: dict[str, Any
         ax.text((a + b) / 2, level + step / 3, f"{t['mark']} (p={p})", ha="center",
                 va="bottom", fontsize=8)  # fmt: skip
         level += step
-    ax.set_xticks(range(len(models)), [m.label for m in models])
-    ax.set_xlim(-0.6, len(models) - 0.4)
+    ax.set_xticks(range(len(labels)), [label for _, label in labels])
+    ax.set_xlim(-0.6, len(labels) - 0.4)
     ax.set_ylim(0, level + step * 0.3)
     ax.set_ylabel("problems to convergence")
     ax.set_title(
@@ -184,39 +204,27 @@ def draw_convergence(path: Path, models: Sequence[Model], summary: dict[str, Any
     save_png(fig, path)
 
 
-#: Figures 3-5 the drawer's process draws (``send_curves``); this one draws the others with
-#: Figure 2 (two each: Figure 2 is a box plot, cheap beside a curve figure).
-THERE = ("reward", "macro")
-
-
 def send_curves(
     root: Path,
     models: Sequence[Model],
     runs: dict[str, list[RunData]],
     smooth: int,
-    drawer: Drawer,
+    drawers: Sequence[Drawer],
 ) -> None:
-    """Hand the drawer its Figures 3-5 (``THERE``): they need the runs only, so they go as soon
-    as the runs are read, and are drawn there while this process makes Table 2, the summary
-    and the other figures."""
-    for metric in THERE:
+    """Hand Figures 3-5 to the drawers, to each in turn: they need the runs only, so they go as
+    soon as the runs are read, and are drawn there while this process makes Table 2 and the
+    summary."""
+    for i, (metric, (name, _, _)) in enumerate(CURVES.items()):
         figure = curve_figure(models, runs, metric, smooth)
-        drawer.draw(draw_curve_figure, Path(root) / CURVES[metric][0], figure)
+        drawers[i % len(drawers)].draw(draw_curve_figure, Path(root) / name, figure)
 
 
-def draw_here(
-    root: Path,
-    models: Sequence[Model],
-    runs: dict[str, list[RunData]],
-    summary: dict[str, Any],
-    smooth: int,
+def send_convergence(
+    root: Path, models: Sequence[Model], summary: dict[str, Any], drawer: Drawer
 ) -> None:
-    """Figure 2 and the Figures 3-5 ``send_curves`` leaves to this process."""
-    root = Path(root)
-    draw_convergence(root / FIG2, models, summary)
-    for metric in CURVES:
-        if metric not in THERE:
-            draw_curves(root / CURVES[metric][0], models, runs, metric, smooth)
+    """Hand Figure 2 (the summary's) to ``drawer``."""
+    labels = [(m.key, m.label) for m in models]
+    drawer.draw(draw_convergence_figure, Path(root) / FIG2, labels, summary)
 
 
 def draw_all(
@@ -227,15 +235,15 @@ def draw_all(
     smooth: int,
     drawer: Drawer | None = None,
 ) -> list[Path]:
-    """Figures 2-5 into ``root``; returns their paths. With a ``drawer``, two of Figures 3-5
-    are drawn in its process while this one draws the others (``experiments.paper.reproduce``
-    sends them earlier still: ``send_curves`` as soon as the runs are read)."""
+    """Figures 2-5 into ``root``; returns their paths. With a ``drawer``, they are drawn in its
+    process (``experiments.paper.reproduce`` spreads them over two: ``send_curves`` as soon as
+    the runs are read, ``send_convergence`` once the summary is made)."""
     root = Path(root)
     out = [root / FIG2] + [root / name for name, _, _ in CURVES.values()]
     with contextlib.ExitStack() as stack:
         if drawer is None:
             drawer = stack.enter_context(Drawer(in_process=True))
-        send_curves(root, models, runs, smooth, drawer)
-        draw_here(root, models, runs, summary, smooth)
+        send_curves(root, models, runs, smooth, [drawer])
+        send_convergence(root, models, summary, drawer)
         drawer.wait()
     return out

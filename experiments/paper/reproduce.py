@@ -23,11 +23,13 @@ any write: a study, a run or a teaching session given as ``--out`` is refused by
 
 from __future__ import annotations
 
+import contextlib
 import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from experiments.analysis import columns
 from experiments.analysis.drawer import prestart, take, warm_imports
 from experiments.paper import results
 from experiments.run import folder as runfolder
@@ -48,18 +50,25 @@ TIMING = "timing.json"
 # -- the aggregate files -----------------------------------------------------------------------
 
 
-#: What drawing a reproduction's page imports (``Page.warm``: while its last runs compute).
-DRAWING = ("scipy.stats", "experiments.paper.figures", "experiments.paper.report",
-           "experiments.paper.table2")  # fmt: skip
-#: What its figure process imports (``experiments.analysis.drawer``).
-FIGURES = ("experiments.paper.figures",)
+#: What drawing a reproduction's page imports here (``Page.warm``: while its last runs
+#: compute), in the order the page needs them (the runs are read first, then Table 2; scipy's
+#: statistics come last, for the summary's tests). This process draws no figure: matplotlib
+#: loads in the figure processes only.
+DRAWING = ("experiments.paper.table2", "experiments.paper.report", "scipy.stats")
+#: What its figure processes import (``experiments.analysis.drawer``).
+FIGURES = ("experiments.paper.figures", "experiments.analysis.plots")
+#: Its figure processes (``figures.send_curves`` and ``send_convergence``): Figures 3 and 5 in
+#: one, 4 and 2 in the other (~1.5 s of CPU a curve figure, ~0.3 s Figure 2), while this one
+#: reads the runs, Table 2 and the statistics.
+DRAWERS = 2
 
 
 def warm() -> Callable[[], None]:
-    """The page's ``Page.warm``: import what drawing imports, start the figure process; what
-    it returns stops that process if the page is never drawn."""
-    warm_imports(DRAWING)
-    return prestart(FIGURES)
+    """The page's ``Page.warm``: load the runs' compiled reader and import what drawing imports
+    (a thread), start the figure process; what it returns stops that process if the page is
+    never drawn."""
+    warm_imports(DRAWING, first=columns.load_compiled)  # the runs' reader, then the modules
+    return prestart(FIGURES, DRAWERS)
 
 
 def redraw(
@@ -72,10 +81,10 @@ def redraw(
 
     ``timing``, when given, is called once everything but the report is written; what it
     returns is written to ``timing.json`` (else the one found there is used) for the report.
-    Two of the figures are drawn in a second process (``experiments.analysis.drawer``), started
-    first (or already, by ``warm``): it loads matplotlib while this one reads the runs, and
-    gets its figures as soon as the runs are read (``figures.send_curves``), before Table 2,
-    the summary and the other figures are made here.
+    The figures are drawn in two more processes (``experiments.analysis.drawer``), started
+    first (or already, by ``warm``): they load matplotlib while this one reads the runs, get
+    Figures 3-5 as soon as the runs are read (``figures.send_curves``) and Figure 2 once the
+    summary is made; this process draws none.
     """
     from experiments.paper import figures, report, table2
 
@@ -87,17 +96,19 @@ def redraw(
     for name, v in (("window", window), ("smooth", smooth)):
         if v < 1 or v > results.LIMIT:
             raise ValueError(f"--{name} {v}: expected a positive number up to {results.LIMIT}")
-    with take(FIGURES) as drawer:
+    with contextlib.ExitStack() as stack:
+        drawers = [stack.enter_context(take(FIGURES)) for _ in range(DRAWERS)]
         runs = results.load_runs(root, manifest, window)
         if not any(runs.values()):
             raise ValueError(f"{root}: no completed run yet")
         models = results.models_of(manifest)
-        figures.send_curves(root, models, runs, smooth, drawer)  # drawn there from now on
+        figures.send_curves(root, models, runs, smooth, drawers)  # drawn there from now on
         table2_text, check = table2.table2(root, manifest)
         summary = results.summarize(manifest, runs, window, smooth, check)
         write_text_atomic(root / "summary.json", json.dumps(summary, indent=2) + "\n")
-        figures.draw_here(root, models, runs, summary, smooth)
-        drawer.wait()
+        figures.send_convergence(root, models, summary, drawers[-1])
+        for drawer in drawers:
+            drawer.wait()
     write_text_atomic(root / table2.TABLE2, table2_text)
     times = stored
     if timing is not None:
