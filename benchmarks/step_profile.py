@@ -44,7 +44,8 @@ PARTS = (
     ("agent (Algorithm 1's Python)", lambda f, n: f.endswith(("sgxcs/agent.py",
                                                               "sgxcs/protocols.py"))),
     ("XCS's Python (checks, sets)", lambda f, n: f.endswith(("sgxcs/xcs.py", "sgxcs/checks.py",
-                                                             "sgxcs/cycle.py", "guided.py"))),
+                                                             "sgxcs/cycle.py", "guided.py",
+                                                             "guided_learn.py"))),
     ("run loop, trials, summary", lambda f, n: "experiments/run/" in f),
 )
 COMPILED = "compiled XCS kernels (numba)"
@@ -56,12 +57,16 @@ def _entry_points() -> list:
     """Every compiled entry point the XCS calls past numba's dispatcher."""
     from sgxcs import cycle
 
+    import importlib
+
     found = [v for v in vars(cycle).values() if isinstance(v, cycle._Compiled)]
-    try:
-        from sgxcs import guided
-    except ImportError:  # a checkout without the fused guided step
-        return found
-    return found + [v for v in vars(guided).values() if isinstance(v, cycle._Compiled)]
+    for name in ("sgxcs.guided", "sgxcs.guided_learn"):  # the fused guided step's, if any
+        try:
+            module = importlib.import_module(name)
+        except ImportError:  # a checkout without it
+            continue
+        found += [v for v in vars(module).values() if isinstance(v, cycle._Compiled)]
+    return found
 
 
 def _run(config: dict, seed: int) -> tuple[float, float, int]:
