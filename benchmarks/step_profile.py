@@ -55,9 +55,9 @@ OTHER = "numpy and the rest"
 
 def _entry_points() -> list:
     """Every compiled entry point the XCS calls past numba's dispatcher."""
-    from sgxcs import cycle
-
     import importlib
+
+    from sgxcs import cycle
 
     found = [v for v in vars(cycle).values() if isinstance(v, cycle._Compiled)]
     for name in ("sgxcs.guided", "sgxcs.guided_learn"):  # the fused guided step's, if any
