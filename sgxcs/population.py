@@ -313,8 +313,8 @@ def find_identical(P, cond_row: np.ndarray, action: int) -> int:
                 return i
         return -1
     c0, v0 = condition_words(cond_row, 0)
-    for i in range(n):  # the care word first: one test a row, rarely true (few rows share it)
-        if care[i, 0] == c0 and (act[i] == action) & (value[i, 0] == v0):
+    for i in range(n):  # the three tests in one (``&``, not ``and``): rarely true
+        if (act[i] == action) & (care[i, 0] == c0) & (value[i, 0] == v0):
             same = True
             for w in range(1, words):  # conditions over more than 64 inputs
                 c, v = condition_words(cond_row, w)
