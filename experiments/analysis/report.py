@@ -9,6 +9,7 @@ from typing import Any
 
 from experiments.analysis.format import num as _num
 from experiments.analysis.format import p as _p
+from experiments.analysis.pivot import pivot_lines
 from experiments.analysis.tables import CELLS, MEASURES, TABLE
 from experiments.study.spec import SPEC_DIR, Cell
 
@@ -158,6 +159,7 @@ def write_report(
             "ranked the evaluative signals right to the end (medians, \"never\" ranking last; "
             "`experiments.run.teaching`)."
         )
+    out += pivot_lines(cells, cell_table, list(spec["axes"]))
     out += _contrasts(contrasts, [a for a in spec["axes"]])
     out += [
         "",
