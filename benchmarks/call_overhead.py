@@ -153,7 +153,7 @@ def predict(n: int = 50_000) -> float:
 
 def main() -> int:
     sys.path.insert(0, str(Path.cwd()))
-    from sgxcs.xcs import warm_up
+    from sgxcs.warm import warm_up
 
     warm_up()
     import sgxcs

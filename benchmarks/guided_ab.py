@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     import importlib
 
     from experiments.run import config as cfg
-    from sgxcs.xcs import warm_up
+    from sgxcs.warm import warm_up
 
     module_name, holder, attr, off = PATHS[args.path]
     module = importlib.import_module(module_name)

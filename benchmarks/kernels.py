@@ -53,7 +53,8 @@ from sgxcs.population import (
     remove,
     rows_of,
 )
-from sgxcs.xcs import XCS, warm_up
+from sgxcs.warm import warm_up
+from sgxcs.xcs import XCS
 
 #: Every compiled entry point an XCS calls past numba's dispatcher, by name: sgxcs.cycle's and
 #: sgxcs.guided's (the guided step takes both models' populations and generators).

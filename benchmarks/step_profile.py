@@ -123,7 +123,7 @@ def _python_shares(config: dict, seed: int) -> dict[str, float]:
 
 def profile(name: str, problems: int, seed: int, clock: str = "wall") -> dict:
     from experiments.run import config as cfg
-    from sgxcs.xcs import warm_up
+    from sgxcs.warm import warm_up
 
     warm_up()
     config = cfg.load(name, [f"run.problems={problems}"])
@@ -144,7 +144,7 @@ def profile(name: str, problems: int, seed: int, clock: str = "wall") -> dict:
 def plain(name: str, problems: int, seed: int, repeats: int, clock: str = "wall") -> dict:
     """Each of ``repeats`` plain runs' time (the clock's) and its steps."""
     from experiments.run import config as cfg
-    from sgxcs.xcs import warm_up
+    from sgxcs.warm import warm_up
 
     warm_up()
     config = cfg.load(name, [f"run.problems={problems}"])
@@ -160,7 +160,7 @@ def calls(name: str, problems: int, seed: int) -> dict:
     """Function calls a step of one run under cProfile: all of them, and the compiled entry
     points' (deterministic: the same config and seed make the same calls)."""
     from experiments.run import config as cfg
-    from sgxcs.xcs import warm_up
+    from sgxcs.warm import warm_up
 
     warm_up()
     config = cfg.load(name, [f"run.problems={problems}"])

@@ -105,7 +105,7 @@ def _serve() -> None:
         import neural.contingency  # noqa: F401
         import neural.dqn  # noqa: F401
         import neural.social  # noqa: F401
-    from sgxcs.xcs import warm_up
+    from sgxcs.warm import warm_up
 
     warm_up()
     print(json.dumps({"ready": True}), flush=True)

@@ -33,7 +33,7 @@ from experiments.run.teaching import TeachingMetrics
 from experiments.run.trials import COLUMNS, Trial
 from sgxcs import __version__
 from sgxcs.files import write_text_atomic
-from sgxcs.xcs import warm_up
+from sgxcs.warm import warm_up
 
 
 class Interrupted(KeyboardInterrupt):

@@ -73,7 +73,7 @@ def warm_up() -> None:
     numba's cache). A run would load them itself; loaded early, they load while the driver
     prepares the study rather than in the first run."""
     import experiments.run.execute  # noqa: F401  (imports envs, which registers the environments)
-    from sgxcs.xcs import warm_up as load_compiled
+    from sgxcs.warm import warm_up as load_compiled
 
     load_compiled()
 

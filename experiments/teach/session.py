@@ -48,7 +48,7 @@ from experiments.teach.messages import Exchange, MessageError, SessionEnded, che
 from experiments.teach.progress import Progress, practised
 from experiments.teach.teacher import PersonTeacher, ReplayError
 from experiments.teach.view import action_text, contingency_table, social_rules, state_text
-from sgxcs.xcs import warm_up
+from sgxcs.warm import warm_up
 
 log = logging.getLogger("sgxcs.teach")
 
