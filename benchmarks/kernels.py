@@ -39,7 +39,7 @@ import sgxcs
 from experiments.run import config as run_config
 from experiments.run.build import build
 from experiments.run.loop import iterate
-from sgxcs import cycle, guided
+from sgxcs import cycle, guided, guided_learn
 from sgxcs.ga import delete_from_population, ga_from, run_ga
 from sgxcs.population import (
     META_MACRO,
@@ -57,8 +57,8 @@ from sgxcs.warm import warm_up
 from sgxcs.xcs import XCS
 
 #: Every compiled entry point an XCS calls past numba's dispatcher, by name: sgxcs.cycle's and
-#: sgxcs.guided's (the guided step takes both models' populations and generators).
-_MODULES = (cycle, guided)
+#: sgxcs.guided's and sgxcs.guided_learn's (these take both models' populations and generators).
+_MODULES = (cycle, guided, guided_learn)
 ENTRY_POINTS = {
     name: value for module in _MODULES for name, value in vars(module).items()
     if isinstance(value, cycle._Compiled)
