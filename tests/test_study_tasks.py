@@ -198,3 +198,12 @@ def test_the_bundled_field_comparison_spec():
     for c in s.cells:  # every method against XCS of its task, the paper's teacher
         ref = s.cell(s.reference[c.key]).values
         assert ref == {"model": "{task}_xcs", "task": c.values["task"], "teacher": "paper"}
+
+
+def test_the_bundled_maze_remedies_spec():
+    s = load_spec("maze_remedies")
+    assert len(s.cells) == 6 and s.seeds == list(range(10))
+    gradient = s.cell("model=maze6,remedy=gradient").config["task"]
+    assert gradient["prediction_update"] == "gradient" and "specify" not in gradient
+    assert s.cell("model=maze5,remedy=specify").config["task"]["specify"] is True
+    assert s.reference["model=maze6,remedy=specify"] == "model=maze6,remedy=default"
