@@ -179,7 +179,7 @@ def test_a_small_study_over_two_tasks_end_to_end(tmp_path):
 
 def test_the_bundled_field_comparison_spec():
     s = load_spec("field_comparison")
-    assert len(s.cells) == 147 and s.seeds == list(range(10))
+    assert len(s.cells) == 148 and s.seeds == list(range(10))
     maze = s.cell("model=xcs_advise,task=maze5,teacher=paper").config
     assert maze["run"]["env"] == "sgxcs/Maze5-v0" and maze["teacher"]["kind"] == "oracle"
     assert maze["feedback"]["method"] == "advise"
