@@ -101,16 +101,22 @@ def ga_from(a: np.ndarray) -> GAParams:
 # -- deletion ---------------------------------------------------------------------------------
 
 
-@njit(cache=True)
-def deletion_vote(P, i: int, mean_fitness: float, theta_del: float, delta: float) -> float:
-    """DELETION VOTE: as * num, raised by mean_fitness / micro-fitness for an experienced
-    classifier whose micro-fitness is below delta times the population's mean."""
-    fit, aset, exp, num = P.fit, P.aset, P.exp, P.num
-    vote = aset[i] * num[i]
-    micro_fitness = fit[i] / num[i]
-    if exp[i] > theta_del and micro_fitness < delta * mean_fitness:
+@njit(inline="always")
+def vote_of(a_s, num, fit, exp, mean_fitness, theta_del, delta):
+    """DELETION VOTE of one classifier from its own values: as * num, raised by mean_fitness /
+    micro-fitness when it is experienced and its micro-fitness is below delta times the
+    population's mean. Inlined into its callers (numba IR), so the deletion loop pays no call."""
+    vote = a_s * num
+    micro_fitness = fit / num
+    if exp > theta_del and micro_fitness < delta * mean_fitness:
         vote = vote * mean_fitness / micro_fitness
     return vote
+
+
+@njit(cache=True)
+def deletion_vote(P, i: int, mean_fitness: float, theta_del: float, delta: float) -> float:
+    """DELETION VOTE of row ``i`` (``vote_of`` on its values)."""
+    return vote_of(P.aset[i], P.num[i], P.fit[i], P.exp[i], mean_fitness, theta_del, delta)
 
 
 @njit(cache=True)
@@ -150,11 +156,8 @@ def deletion(P, g: GAParams, rng, rows: np.ndarray, sums: np.ndarray, known: int
         mean_fitness /= meta[META_MICRO]
         total = 0.0
         ordered = True  # the running sums never decrease (every vote >= 0, none NaN)
-        for i in range(n):  # deletion_vote, inline (a call given P costs: see Columns)
-            vote = aset[i] * num[i]
-            micro_fitness = fit[i] / num[i]
-            if exp[i] > theta_del and micro_fitness < delta * mean_fitness:
-                vote = vote * mean_fitness / micro_fitness
+        for i in range(n):
+            vote = vote_of(aset[i], num[i], fit[i], exp[i], mean_fitness, theta_del, delta)
             ordered &= vote >= 0.0
             total += vote
             running[i] = total
